@@ -1,33 +1,77 @@
-//! Varifold distance, value + gradient with respect to the source vertices, on 1k, 5k and 20k
-//! faces (the shared face scans `face-reference` vs `face-rage` when present, else icospheres
-//! of similar sizes), Gaussian × unoriented kernel, f64.
+//! Varifold distance throughput, Gaussian × unoriented kernel, in face pairs per second.
 //!
-//! Throughput is reported in face pairs: one evaluation visits `|S|·(|S| + |T|)` pairs (the
-//! source's self term and the cross term; the target's self term is cached in
-//! `VarifoldTarget`). Criterion runs on a one-thread pool, so its elements/s are pairs per
-//! second per core (by wall time). A final loop prints pairs/s/core by wall time and by the
-//! worker thread's CPU time (robust on a shared machine), and times the two-thread pool and
-//! Hessian-vector products (dual numbers) in the same run for the ratios.
+//! One evaluation visits `|S|·(|S| + |T|)` face pairs (the source's self term and the cross term;
+//! the target's self term is cached in `VarifoldTarget`). Criterion runs on a one-thread pool
+//! unless a name says otherwise, so its elements/s are pairs per second per core (by wall time).
+//!
+//! Groups (see `benches/README.md` for the commands and the latest figures):
+//!
+//! * `precision`: value and value + gradient, f64 and f32 pair arithmetic, on the 5k case;
+//! * `scaling`: value + gradient (f64) on 1k, 5k and 20k faces (the shared face scans
+//!   `face-reference` vs `face-rage` when present, else icospheres of similar sizes), plus the
+//!   Anny body refined once by Loop subdivision (106 768 faces, about 2·10¹⁰ pairs, minutes per
+//!   evaluation) when `ELASTICA_BENCH_100K=1`;
+//! * `threads`: value + gradient (f64) on the 5k case, one and two threads (`1t`, `2t`);
+//! * `truncation`: value + gradient (f64) of the Anny body (pose p00 against p01, 26 692 faces
+//!   each, metres; `../shared/data/anny` when present, else the shipped `data/anny`): exact, and
+//!   truncated at τ = 10⁻¹² for σ ∈ {0.4, 0.1, 0.025} (`s0.4 t1e-12`, …); elements are all `|S|·(|S| + |T|)` pairs,
+//!   so elements/s is the effective pair rate. The exact cost does not depend on σ, so it is
+//!   timed once (σ = 0.1). The refined body at σ = 0.025 truncated is in this group too.
+//!
+//! After criterion, `pair_stats` of every truncated case is printed (pair reduction and the
+//! certified bound on |ΔD| relative to D), and a final interleaved loop prints pairs/s/core by
+//! wall time and by the worker thread's CPU time (robust on a shared machine), the two-thread
+//! speed-up and the HVP/gradient ratio (dual numbers) of the scaling cases, in the same run.
 
 use std::hint::black_box;
-use std::path::PathBuf;
-use std::time::Instant;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
 use autodiff::{Dual, Scalar, Tape};
-use criterion::{Criterion, Throughput};
+use criterion::{BenchmarkGroup, Criterion, SamplingMode, Throughput, measurement::WallTime};
 use elastica::energy::varifold::{
-    VarifoldParams, VarifoldTarget, varifold_distance_from_positions,
+    Precision, VarifoldParams, VarifoldTarget, inner_product, pair_stats,
+    varifold_distance_from_positions,
 };
 use elastica::mesh::generators::{Axis, bend, icosphere};
 use elastica::mesh::geometry::FaceIndex;
+use elastica::mesh::remesh::subdivide_loop;
 use elastica::mesh::{Mesh, read_mesh};
 
+/// A source against a prepared target.
 struct Case {
     name: String,
+    source: Mesh,
+    target_mesh: Mesh,
     faces: FaceIndex,
     x: Vec<f64>,
     target: VarifoldTarget,
+    /// `|S|·(|S| + |T|)`.
     pairs: u64,
+}
+
+impl Case {
+    fn new(name: String, source: Mesh, target_mesh: Mesh, params: VarifoldParams) -> Self {
+        let (fs, ft) = (source.n_faces() as u64, target_mesh.n_faces() as u64);
+        Case {
+            name,
+            faces: FaceIndex::new(&source.faces, source.n_vertices()).expect("valid source"),
+            x: source.positions_flat(),
+            target: VarifoldTarget::new(&target_mesh, params).expect("valid target"),
+            source,
+            target_mesh,
+            pairs: fs * (fs + ft),
+        }
+    }
+
+    /// The same meshes under other parameters.
+    fn with_params(&self, name: String, params: VarifoldParams) -> Self {
+        Case::new(name, self.source.clone(), self.target_mesh.clone(), params)
+    }
+
+    fn params(&self) -> &VarifoldParams {
+        self.target.params()
+    }
 }
 
 fn face_scans(n: usize) -> Option<(Mesh, Mesh)> {
@@ -36,7 +80,8 @@ fn face_scans(n: usize) -> Option<(Mesh, Mesh)> {
     Some((read("reference")?, read("rage")?))
 }
 
-fn cases() -> Vec<Case> {
+/// The 1k, 5k and 20k cases, σ = 0.1 · the source's bounding-box diagonal.
+fn scaling_cases() -> Vec<Case> {
     [(1000, 3), (5000, 4), (20000, 5)]
         .into_iter()
         .map(|(n, level)| {
@@ -48,16 +93,26 @@ fn cases() -> Vec<Case> {
                 }
             };
             let params = VarifoldParams::new(0.1 * source.diagonal());
-            let (fs, ft) = (source.n_faces() as u64, target.n_faces() as u64);
-            Case {
-                name: format!("{label} {fs}x{ft}"),
-                faces: FaceIndex::new(&source.faces, source.n_vertices()).expect("valid source"),
-                x: source.positions_flat(),
-                target: VarifoldTarget::new(&target, params).expect("valid target"),
-                pairs: fs * (fs + ft),
-            }
+            let name = format!("{label} {}x{}", source.n_faces(), target.n_faces());
+            Case::new(name, source, target, params)
         })
         .collect()
+}
+
+/// Pose p00 and p01 of the full-resolution Anny body s00.
+fn body() -> (Mesh, Mesh) {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let shared = root.join("../shared/data/anny/grid_full");
+    let dir = if shared.join("s00_p00.ply").is_file() {
+        shared
+    } else {
+        root.join("data/anny")
+    };
+    let read = |pose: &str| {
+        let path = dir.join(format!("s00_{pose}.ply"));
+        read_mesh(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+    };
+    (read("p00"), read("p01"))
 }
 
 /// `D` and `∂D/∂x` on scalar `T` (seeded with tangent `v` on duals).
@@ -70,6 +125,14 @@ fn evaluate<T: Scalar>(case: &Case, tape: &mut Tape<T>, x: &[T], grad: &mut [T])
     d.item()
 }
 
+/// `D` alone: `⟨S,S⟩ − 2⟨S,T⟩ + ⟨T,T⟩` with the cached `⟨T,T⟩`, no gradient pass.
+fn value_only(case: &Case) -> f64 {
+    let params = case.params();
+    let ss = inner_product(&case.source, &case.source, params).expect("valid source");
+    let st = inner_product(&case.source, &case.target_mesh, params).expect("valid meshes");
+    ss - 2.0 * st + case.target.self_term()
+}
+
 fn pool(threads: usize) -> rayon::ThreadPool {
     rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
@@ -77,26 +140,135 @@ fn pool(threads: usize) -> rayon::ThreadPool {
         .expect("thread pool")
 }
 
+/// Benchmarks value + gradient of `case` on `pool`, `elements` pairs per evaluation.
+fn bench_gradient(
+    group: &mut BenchmarkGroup<'_, WallTime>,
+    name: &str,
+    case: &Case,
+    pool: &rayon::ThreadPool,
+    elements: u64,
+) {
+    group.throughput(Throughput::Elements(elements));
+    let (mut tape, mut grad) = (Tape::<f64>::new(), vec![0.0; case.x.len()]);
+    group.bench_function(name, |b| {
+        pool.install(|| b.iter(|| black_box(evaluate(case, &mut tape, &case.x, &mut grad))))
+    });
+}
+
+/// A group of long benchmarks: 10 samples of equal iteration counts.
+fn group<'c>(criterion: &'c mut Criterion, name: &str) -> BenchmarkGroup<'c, WallTime> {
+    let mut group = criterion.benchmark_group(name);
+    group
+        .sample_size(10)
+        .sampling_mode(SamplingMode::Flat)
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(5));
+    group
+}
+
 fn main() {
-    let cases = cases();
-    let mut criterion = Criterion::default().configure_from_args().sample_size(10);
+    let mut criterion = Criterion::default().configure_from_args();
     let single = pool(1);
-    let mut group = criterion.benchmark_group("varifold value+gradient (1 thread)");
-    for case in &cases {
-        group.throughput(Throughput::Elements(case.pairs));
-        let (mut tape, mut grad) = (Tape::<f64>::new(), vec![0.0; case.x.len()]);
-        group.bench_function(&case.name, |b| {
-            single.install(|| b.iter(|| black_box(evaluate(case, &mut tape, &case.x, &mut grad))))
+    let double = pool(2);
+    let scaling = scaling_cases();
+    let mid = &scaling[1];
+
+    let mut g = group(&mut criterion, "varifold precision");
+    for (label, precision) in [("f64", Precision::F64), ("f32", Precision::F32)] {
+        let params = VarifoldParams {
+            precision,
+            ..*mid.params()
+        };
+        let case = mid.with_params(mid.name.clone(), params);
+        g.throughput(Throughput::Elements(case.pairs));
+        g.bench_function(format!("{}/{label} value", case.name), |b| {
+            single.install(|| b.iter(|| black_box(value_only(&case))))
         });
+        bench_gradient(
+            &mut g,
+            &format!("{}/{label} value+grad", case.name),
+            &case,
+            &single,
+            case.pairs,
+        );
     }
-    group.finish();
+    g.finish();
+
+    let large = std::env::var("ELASTICA_BENCH_100K").is_ok_and(|v| v == "1");
+    let (p00, p01) = body();
+    let (fine0, fine1) = (subdivide_loop(&p00).mesh, subdivide_loop(&p01).mesh);
+    let mut g = group(&mut criterion, "varifold scaling");
+    for case in &scaling {
+        bench_gradient(&mut g, &case.name, case, &single, case.pairs);
+    }
+    if large {
+        let name = format!("anny-loop {}", fine0.n_faces());
+        let case = Case::new(name, fine0.clone(), fine1.clone(), VarifoldParams::new(0.1));
+        bench_gradient(&mut g, &case.name, &case, &single, case.pairs);
+    } else {
+        eprintln!("note: the 107k-face exact case runs with ELASTICA_BENCH_100K=1");
+    }
+    g.finish();
+
+    let mut g = group(&mut criterion, "varifold threads");
+    for (threads, pool) in [(1, &single), (2, &double)] {
+        let name = format!("{}/{threads}t", mid.name);
+        bench_gradient(&mut g, &name, mid, pool, mid.pairs);
+    }
+    g.finish();
+
+    let label = format!("anny {}", p00.n_faces());
+    let exact = Case::new(
+        format!("{label}/exact"),
+        p00.clone(),
+        p01.clone(),
+        VarifoldParams::new(0.1),
+    );
+    let mut truncated: Vec<Case> = [0.4, 0.1, 0.025]
+        .into_iter()
+        .map(|sigma| {
+            let params = VarifoldParams {
+                truncation: 1e-12,
+                ..VarifoldParams::new(sigma)
+            };
+            exact.with_params(format!("{label}/s{sigma} t1e-12"), params)
+        })
+        .collect();
+    let fine = format!("anny-loop {}", fine0.n_faces());
+    truncated.push(Case::new(
+        format!("{fine}/s0.025 t1e-12"),
+        fine0,
+        fine1,
+        VarifoldParams {
+            truncation: 1e-12,
+            ..VarifoldParams::new(0.025)
+        },
+    ));
+    let mut g = group(&mut criterion, "varifold truncation");
+    for case in std::iter::once(&exact).chain(&truncated) {
+        bench_gradient(&mut g, &case.name, case, &single, case.pairs);
+    }
+    g.finish();
     criterion.final_summary();
 
+    println!("\ntruncation (pair_stats): pairs total / evaluated, certified bound on |ΔD| / D");
+    for case in &truncated {
+        let stats = pair_stats(&case.source, &case.target_mesh, case.params()).expect("stats");
+        let d = single.install(|| value_only(case));
+        println!(
+            "{:>44}: {:.3e} / {:.3e} = {:.2}x; bound {:.2e}",
+            case.name,
+            stats.total as f64,
+            stats.evaluated as f64,
+            stats.total as f64 / stats.evaluated.max(1) as f64,
+            stats.dropped_bound / d.abs()
+        );
+    }
+
     // one interleaved run: 1 vs 2 threads, gradient vs HVP
-    let double = pool(2);
     println!("\npairs per evaluation = |S|·(|S| + |T|); per-core figures on one thread, by wall");
     println!("time and by the thread's CPU time (the machine is shared)");
-    for case in &cases {
+    for case in &scaling {
         let (mut tape, mut dtape) = (Tape::<f64>::new(), Tape::<Dual<f64>>::new());
         let mut grad = vec![0.0; case.x.len()];
         let xd: Vec<Dual<f64>> = case.x.iter().map(|&a| Dual::new(a, 1.0)).collect();

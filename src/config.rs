@@ -19,7 +19,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::energy::h2::{Discretization, H2Coefficients, H2Metric};
-use crate::energy::varifold::{OrientationKernel, SpatialKernel, VarifoldParams};
+use crate::energy::varifold::{OrientationKernel, Precision, SpatialKernel, VarifoldParams};
 use crate::error::Error;
 use crate::problem::geodesic::GeodesicConfig;
 use crate::problem::matching::MatchingConfig;
@@ -122,6 +122,14 @@ pub enum SpatialName {
     Cauchy,
 }
 
+/// Arithmetic names of [`VarifoldConfig::precision`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PrecisionName {
+    F64,
+    F32,
+}
+
 /// The varifold of the fidelity terms (matching, unregistered means); σ comes from the stages.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -133,6 +141,11 @@ pub struct VarifoldConfig {
     pub sigma_n: f64,
     /// `gaussian` (default) or `cauchy`.
     pub spatial: SpatialName,
+    /// `f64` (default) or `f32` pair arithmetic (f64 sums across blocks).
+    pub precision: PrecisionName,
+    /// Certified truncation τ in [0, 1) (default 0: exact); each inner product loses at most
+    /// τ · (source area) · (target area).
+    pub truncation: f64,
 }
 
 impl Default for VarifoldConfig {
@@ -141,6 +154,8 @@ impl Default for VarifoldConfig {
             kernel: OrientationName::Unoriented,
             sigma_n: 0.5,
             spatial: SpatialName::Gaussian,
+            precision: PrecisionName::F64,
+            truncation: 0.0,
         }
     }
 }
@@ -163,11 +178,17 @@ impl VarifoldConfig {
             SpatialName::Gaussian => SpatialKernel::Gaussian,
             SpatialName::Cauchy => SpatialKernel::Cauchy,
         };
+        let precision = match self.precision {
+            PrecisionName::F64 => Precision::F64,
+            PrecisionName::F32 => Precision::F32,
+        };
         VarifoldParams {
             sigma,
             spatial,
             orientation,
             discretization,
+            precision,
+            truncation: self.truncation,
         }
     }
 }

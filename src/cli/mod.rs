@@ -1,6 +1,7 @@
 //! Command-line front end: one file per subcommand, each turning its arguments into a report
 //! that is printed as text, or with `--json` as one JSON object on the last line.
 
+mod bench;
 mod config;
 mod demo;
 mod energy;
@@ -54,6 +55,8 @@ enum Command {
     Demo(demo::Args),
     /// The TOML configuration of the run commands.
     Config(config::Args),
+    /// Self-benchmark: FMA peak, varifold pairs/s, truncation, H2 derivative cost ratios.
+    Bench(bench::Args),
 }
 
 /// The result of a subcommand: nothing, or a message for stderr.
@@ -94,6 +97,7 @@ pub fn main() -> ExitCode {
         Command::Mean(args) => mean::run(args, output),
         Command::Demo(args) => demo::run(args, output),
         Command::Config(args) => config::run(args, output),
+        Command::Bench(args) => bench::run(args, output),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

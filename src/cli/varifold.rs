@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use clap::ValueEnum;
 use elastica::energy::varifold::{
-    Discretization, OrientationKernel, SpatialKernel, VarifoldParams, varifold,
+    Discretization, OrientationKernel, Precision, SpatialKernel, VarifoldParams, varifold,
 };
 use elastica::mesh::read_mesh;
 use serde::Serialize;
@@ -54,6 +54,20 @@ pub(crate) struct Args {
     /// standard (exact areas), or reference (areas clamped below at 1e-3 as the published code).
     #[arg(long, default_value_t = Discretization::Standard)]
     discretization: Discretization,
+    /// Pair arithmetic: f64, or f32 with f64 sums across blocks (about 1e-5 relative).
+    #[arg(long, value_enum, default_value_t = PrecisionArg::F64)]
+    precision: PrecisionArg,
+    /// Certified truncation τ in [0, 1): skip face blocks whose kernel bound is ≤ τ; each inner
+    /// product then loses at most τ · (source area) · (target area). 0 is exact.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    truncation: f64,
+}
+
+/// Pair arithmetic names.
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum PrecisionArg {
+    F64,
+    F32,
 }
 
 impl Args {
@@ -89,6 +103,11 @@ impl Args {
             spatial,
             orientation,
             discretization: self.discretization,
+            precision: match self.precision {
+                PrecisionArg::F64 => Precision::F64,
+                PrecisionArg::F32 => Precision::F32,
+            },
+            truncation: self.truncation,
         })
     }
 }

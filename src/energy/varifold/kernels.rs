@@ -1,23 +1,30 @@
-//! The spatial kernels `k(x, y)` and orientation kernels `ζ` of the varifold inner product, as
-//! small types the pair loop is monomorphised over (one loop, no per-pair branches on the
-//! kernel choice).
+//! The spatial kernels `k` and orientation kernels `ζ` of the varifold inner product, as small
+//! types the pair loop is monomorphised over (one loop, no per-pair branches on the kernel
+//! choice).
 //!
-//! The orientation part of a pair is written in terms of the area-normals `N_f`, `N_g` only:
-//! with `p = N_f·N_g`, `A = a_f a_g` and `u = p / A = n_f·n_g`, the pair weight is
-//! `Φ(p, A) = A ζ(p / A)`, so the gradient with respect to `N_f` is exactly
-//! `Φ_p N_g + Φ_A a_g ∂a_f/∂N_f`. For the current kernel `Φ = p` needs no area at all.
+//! The pair loop works on centres scaled by `1/σ` (so the spatial kernels take `ρ = r²/σ²`) and
+//! on unit normals `n = N/a` with areas `a`: the pair weight is `a_f a_g ζ(u)`, `u = n_f·n_g`,
+//! and since `∂u/∂N_f = (n_g − u ∂a_f/∂N_f)/a_f`, its gradient with respect to `N_f` is
+//! `a_g ζ'(u) n_g + a_g (ζ − u ζ') ∂a_f/∂N_f` — no division in the loop.
 
-use autodiff::Scalar;
-
+use super::lanes::Arith;
 use super::{OrientationKernel, SpatialKernel, VarifoldParams};
 
-/// A radial kernel `k(r²)` with `r = |x − y|`.
+/// A radial kernel `k(ρ)` of `ρ = |x − y|²/σ²`.
 pub(super) trait Spatial: Copy + Send + Sync {
-    /// `(k, dk/d(r²))`.
-    fn eval<T: Scalar>(&self, r2: T) -> (T, T);
+    /// `(k, k'/k)`: the kernel and the ratio of its derivative `dk/dρ` to it.
+    fn eval<T: Arith>(&self, rho: T) -> (T, T);
+    /// `1/σ²`.
+    fn inv_sigma2(&self) -> f64;
+    /// `k` at squared distance `r2` (unscaled), for the bound on what a truncation drops.
+    fn bound(&self, r2: f64) -> f64 {
+        self.eval(r2 * self.inv_sigma2()).0
+    }
+    /// The squared distance at which `k` falls to `tau ∈ (0, 1)` (`k` decreases with `ρ`).
+    fn cutoff2(&self, tau: f64) -> f64;
 }
 
-/// `k = exp(−r²/σ²)`.
+/// `k = exp(−ρ)`, `k'/k = −1`.
 #[derive(Clone, Copy)]
 pub(super) struct Gaussian {
     pub inv_sigma2: f64,
@@ -25,14 +32,18 @@ pub(super) struct Gaussian {
 
 impl Spatial for Gaussian {
     #[inline(always)]
-    fn eval<T: Scalar>(&self, r2: T) -> (T, T) {
-        let c = T::cst(self.inv_sigma2);
-        let k = (-(r2 * c)).exp();
-        (k, -(k * c))
+    fn eval<T: Arith>(&self, rho: T) -> (T, T) {
+        ((-rho).exp(), T::cst(-1.0))
+    }
+    fn inv_sigma2(&self) -> f64 {
+        self.inv_sigma2
+    }
+    fn cutoff2(&self, tau: f64) -> f64 {
+        -tau.ln() / self.inv_sigma2
     }
 }
 
-/// `k = 1 / (1 + r²/σ²)`.
+/// `k = 1 / (1 + ρ)`, `k'/k = −k`.
 #[derive(Clone, Copy)]
 pub(super) struct Cauchy {
     pub inv_sigma2: f64,
@@ -40,50 +51,55 @@ pub(super) struct Cauchy {
 
 impl Spatial for Cauchy {
     #[inline(always)]
-    fn eval<T: Scalar>(&self, r2: T) -> (T, T) {
-        let c = T::cst(self.inv_sigma2);
-        let k = (T::one() + r2 * c).recip();
-        (k, -(k * k * c))
+    fn eval<T: Arith>(&self, rho: T) -> (T, T) {
+        let k = (T::one() + rho).recip();
+        (k, -k)
+    }
+    fn inv_sigma2(&self) -> f64 {
+        self.inv_sigma2
+    }
+    fn cutoff2(&self, tau: f64) -> f64 {
+        (1.0 / tau - 1.0) / self.inv_sigma2
     }
 }
 
-/// The orientation weight `Φ(p, A) = A ζ(p/A)` of a pair with its partial derivatives.
+/// An orientation kernel `ζ(u)` of the cosine `u = n_f·n_g`.
 pub(super) trait Orientation: Copy + Send + Sync {
-    /// `(Φ, ∂Φ/∂p, ∂Φ/∂A)` from `p = N_f·N_g`, `A = a_f a_g` and `1/A` (0 when `A = 0`).
-    fn eval<T: Scalar>(&self, p: T, area: T, inv_area: T) -> (T, T, T);
+    /// `(ζ, ζ', ζ − u ζ')`.
+    fn eval<T: Arith>(&self, u: T) -> (T, T, T);
 }
 
-/// Current: `ζ(u) = u`, `Φ = p`.
+/// Current: `ζ(u) = u` (`a_f a_g ζ = N_f·N_g`).
 #[derive(Clone, Copy)]
 pub(super) struct Current;
 
 impl Orientation for Current {
     #[inline(always)]
-    fn eval<T: Scalar>(&self, p: T, _: T, _: T) -> (T, T, T) {
-        (p, T::one(), T::zero())
+    fn eval<T: Arith>(&self, u: T) -> (T, T, T) {
+        (u, T::one(), T::zero())
     }
 }
 
-/// Absolute: `ζ(u) = |u|`, `Φ = |p|`.
+/// Absolute: `ζ(u) = |u|`.
 #[derive(Clone, Copy)]
 pub(super) struct Absolute;
 
 impl Orientation for Absolute {
     #[inline(always)]
-    fn eval<T: Scalar>(&self, p: T, _: T, _: T) -> (T, T, T) {
-        (p.abs(), p.signum(), T::zero())
+    fn eval<T: Arith>(&self, u: T) -> (T, T, T) {
+        (u.abs(), u.signum(), T::zero())
     }
 }
 
-/// Unoriented (Binet): `ζ(u) = u²`, `Φ = p²/A`.
+/// Unoriented (Binet): `ζ(u) = u²`.
 #[derive(Clone, Copy)]
 pub(super) struct Unoriented;
 
 impl Orientation for Unoriented {
     #[inline(always)]
-    fn eval<T: Scalar>(&self, p: T, _: T, inv_area: T) -> (T, T, T) {
-        let u = p * inv_area;
-        (p * u, u + u, -(u * u))
+    fn eval<T: Arith>(&self, u: T) -> (T, T, T) {
+        let zeta = u * u;
+        (zeta, u + u, -zeta)
     }
 }
 
@@ -95,11 +111,11 @@ pub(super) struct Oriented {
 
 impl Orientation for Oriented {
     #[inline(always)]
-    fn eval<T: Scalar>(&self, p: T, area: T, inv_area: T) -> (T, T, T) {
+    fn eval<T: Arith>(&self, u: T) -> (T, T, T) {
         let c = T::cst(self.c);
-        let u = p * inv_area;
-        let e = ((u - T::one()) * c).exp();
-        (area * e, c * e, e * (T::one() - c * u))
+        let cu = c * u;
+        let e = (cu - c).exp();
+        (e, c * e, e - cu * e)
     }
 }
 
@@ -111,23 +127,23 @@ pub(super) struct UnorientedGaussian {
 
 impl Orientation for UnorientedGaussian {
     #[inline(always)]
-    fn eval<T: Scalar>(&self, p: T, area: T, inv_area: T) -> (T, T, T) {
+    fn eval<T: Arith>(&self, u: T) -> (T, T, T) {
         let c = T::cst(self.c);
-        let u = p * inv_area;
         let cu = c * u;
-        let e = ((u * u - T::one()) * c).exp();
-        (area * e, (cu + cu) * e, e * (T::one() - (cu + cu) * u))
+        let e = (cu * u - c).exp();
+        let slope = (cu + cu) * e;
+        (e, slope, e - slope * u)
     }
 }
 
-/// Constant: `ζ = 1`, `Φ = A` (the measure of the centres only).
+/// Constant: `ζ = 1` (the measure of the centres only).
 #[derive(Clone, Copy)]
 pub(super) struct Constant;
 
 impl Orientation for Constant {
     #[inline(always)]
-    fn eval<T: Scalar>(&self, _: T, area: T, _: T) -> (T, T, T) {
-        (area, T::zero(), T::one())
+    fn eval<T: Arith>(&self, _: T) -> (T, T, T) {
+        (T::one(), T::zero(), T::one())
     }
 }
 

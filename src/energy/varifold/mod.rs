@@ -19,7 +19,11 @@
 //! as 0). In [`Discretization::Reference`] areas are clamped below at `10⁻³` as in the
 //! published code (`a = √max(|N|², 10⁻⁶)`, `n = N/a`), for the source and the target alike.
 
+#[cfg(target_arch = "x86_64")]
+mod avx2;
+mod clusters;
 mod kernels;
+mod lanes;
 mod op;
 
 use std::sync::Arc;
@@ -31,7 +35,7 @@ use crate::error::Error;
 use crate::mesh::Mesh;
 use crate::mesh::geometry::FaceIndex;
 
-use op::{Faces, Pass, Term, VarifoldOp};
+use op::{Prepared, VarifoldOp};
 
 /// The spatial kernel `k(x, y)` of a varifold.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -63,6 +67,18 @@ pub enum OrientationKernel {
     Constant,
 }
 
+/// The arithmetic of the pair loop on plain floats (dual numbers always run in their own type).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Precision {
+    /// `f64` throughout (default).
+    #[default]
+    F64,
+    /// Pairs in `f32` (centres taken relative to the source's mean centre first), sums over each
+    /// block of target faces in `f32`, added across blocks in `f64`: about twice the speed,
+    /// relative error about 1e-5 on values and gradients.
+    F32,
+}
+
 /// Parameters of a varifold distance.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct VarifoldParams {
@@ -71,6 +87,11 @@ pub struct VarifoldParams {
     pub spatial: SpatialKernel,
     pub orientation: OrientationKernel,
     pub discretization: Discretization,
+    pub precision: Precision,
+    /// Certified truncation τ ∈ [0, 1): face blocks whose spatial kernel bound `k(d_min²)`
+    /// (`d_min` the distance between their bounding boxes) is ≤ τ are skipped, so each inner
+    /// product loses at most `τ · Σ_f a_f · Σ_g a_g` (see `truncation`). 0 (default) is exact.
+    pub truncation: f64,
 }
 
 impl VarifoldParams {
@@ -82,12 +103,20 @@ impl VarifoldParams {
             spatial: SpatialKernel::default(),
             orientation: OrientationKernel::default(),
             discretization: Discretization::default(),
+            precision: Precision::default(),
+            truncation: 0.0,
         }
     }
 
-    /// σ finite and > 0, and σ_n finite and > 0 for the kernels that use it.
+    /// σ finite and > 0, σ_n finite and > 0 for the kernels that use it, truncation in [0, 1).
     pub fn validate(&self) -> Result<(), Error> {
         positive("sigma", self.sigma)?;
+        if !(self.truncation >= 0.0 && self.truncation < 1.0) {
+            return Err(Error::BadParameter {
+                name: "truncation".to_string(),
+                message: format!("{} is not in [0, 1)", self.truncation),
+            });
+        }
         match self.orientation {
             OrientationKernel::Oriented { sigma_n }
             | OrientationKernel::UnorientedGaussian { sigma_n } => positive("sigma_n", sigma_n),
@@ -107,15 +136,50 @@ fn positive(name: &str, value: f64) -> Result<(), Error> {
     }
 }
 
-/// What the fused op needs of the target: its faces, `⟨T,T⟩` and the parameters.
+/// What the fused op needs of the target: its faces in both precisions (centres relative to
+/// `origin`, the mean face centre), `⟨T,T⟩` and the parameters.
 struct TargetData {
     params: VarifoldParams,
-    faces: Faces<f64>,
+    origin: [f64; 3],
+    f64: Prepared<f64>,
+    f32: Prepared<f32>,
     self_term: f64,
 }
 
-/// A target mesh prepared for one parameter set: its faces as structure-of-arrays and its
-/// self term `⟨T,T⟩`, computed once. Cheap to clone.
+impl TargetData {
+    /// Prepares `mesh`; `⟨T,T⟩` only when `with_self`.
+    fn new(mesh: &Mesh, params: VarifoldParams, with_self: bool) -> Result<Self, Error> {
+        params.validate()?;
+        let (centres, normals) = mesh_rows(mesh)?;
+        let n = (centres.len() / 3).max(1) as f64;
+        let origin: [f64; 3] =
+            std::array::from_fn(|i| centres.iter().skip(i).step_by(3).sum::<f64>() / n);
+        let frame = op::Frame::new(&params, origin);
+        let mut data = TargetData {
+            params,
+            origin,
+            f64: op::prepare(&centres, &normals, &frame, |x| x),
+            f32: op::prepare(&centres, &normals, &frame, |x| x as f32),
+            self_term: 0.0,
+        };
+        if with_self {
+            let (value, _) = op::evaluate(
+                &params,
+                &centres,
+                &normals,
+                origin,
+                Some((1.0, 0.0)),
+                None,
+                false,
+            );
+            data.self_term = value;
+        }
+        Ok(data)
+    }
+}
+
+/// A target mesh prepared for one parameter set: its faces as structure-of-arrays in spatial
+/// order and its self term `⟨T,T⟩`, computed once. Cheap to clone.
 #[derive(Clone)]
 pub struct VarifoldTarget {
     data: Arc<TargetData>,
@@ -124,15 +188,8 @@ pub struct VarifoldTarget {
 impl VarifoldTarget {
     /// Validates `params` and `mesh` and prepares the target.
     pub fn new(mesh: &Mesh, params: VarifoldParams) -> Result<Self, Error> {
-        params.validate()?;
-        let faces = mesh_faces(mesh, params.discretization)?;
-        let self_term = inner(&params, &faces, &faces);
         Ok(VarifoldTarget {
-            data: Arc::new(TargetData {
-                params,
-                faces,
-                self_term,
-            }),
+            data: Arc::new(TargetData::new(mesh, params, true)?),
         })
     }
 
@@ -146,41 +203,69 @@ impl VarifoldTarget {
     }
 
     pub fn n_faces(&self) -> usize {
-        self.data.faces.len()
+        self.data.f64.clusters.n_faces
     }
 }
 
-fn mesh_faces(mesh: &Mesh, discretization: Discretization) -> Result<Faces<f64>, Error> {
+/// Row-major face centres and area-normals of a valid mesh.
+fn mesh_rows(mesh: &Mesh) -> Result<(Vec<f64>, Vec<f64>), Error> {
     mesh.validate()
         .map_err(|defect| Error::InvalidData { at: None, defect })?;
-    let centres: Vec<f64> = mesh.face_centres().into_iter().flatten().collect();
-    let normals: Vec<f64> = mesh.face_area_normals().into_iter().flatten().collect();
-    Ok(Faces::new(&centres, &normals, discretization))
-}
-
-/// `⟨A, B⟩` on prepared faces.
-fn inner(params: &VarifoldParams, a: &Faces<f64>, b: &Faces<f64>) -> f64 {
-    let terms = [Term {
-        set: b,
-        value_weight: 1.0,
-        grad_weight: 0.0,
-    }];
-    kernels::dispatch(
-        params,
-        Pass {
-            source: a,
-            terms: &terms,
-            grad: None,
-        },
-    )
+    let centres = mesh.face_centres().into_iter().flatten().collect();
+    let normals = mesh.face_area_normals().into_iter().flatten().collect();
+    Ok((centres, normals))
 }
 
 /// The inner product `⟨A, B⟩` of two meshes (symmetric; `‖A‖² = ⟨A, A⟩`).
 pub fn inner_product(a: &Mesh, b: &Mesh, params: &VarifoldParams) -> Result<f64, Error> {
-    params.validate()?;
-    let fa = mesh_faces(a, params.discretization)?;
-    let fb = mesh_faces(b, params.discretization)?;
-    Ok(inner(params, &fa, &fb))
+    let target = TargetData::new(b, *params, false)?;
+    let (centres, normals) = mesh_rows(a)?;
+    let (value, _) = op::evaluate(
+        params,
+        &centres,
+        &normals,
+        target.origin,
+        None,
+        Some((&target, (1.0, 0.0))),
+        false,
+    );
+    Ok(value)
+}
+
+/// The face pairs one evaluation of `D(S, T)` visits (`⟨S,S⟩` and `⟨S,T⟩`; `⟨T,T⟩` is cached
+/// by [`VarifoldTarget`]) and the certified bound on what the truncation drops.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PairStats {
+    /// `|S| (|S| + |T|)`.
+    pub total: u64,
+    /// Pairs the kernel evaluates.
+    pub evaluated: u64,
+    /// Bound on `|D_truncated − D|` (unit⁴): `Σ |w| k(d_min²) M_P M_Q` over the skipped block
+    /// pairs of `⟨S,S⟩ − 2⟨S,T⟩ + ⟨T,T⟩`.
+    pub dropped_bound: f64,
+}
+
+/// The [`PairStats`] of `D(source, target)` under `params` (no kernel is evaluated).
+pub fn pair_stats(
+    source: &Mesh,
+    target: &Mesh,
+    params: &VarifoldParams,
+) -> Result<PairStats, Error> {
+    let target = TargetData::new(target, *params, false)?;
+    let (centres, normals) = mesh_rows(source)?;
+    let frame = op::Frame::new(params, target.origin);
+    let src = op::prepare(&centres, &normals, &frame, |x| x);
+    let work = op::work(params, &src, &[(None, 1.0), (Some(&target.f64), -2.0)]);
+    let target_self = op::work(params, &target.f64, &[(None, 1.0)]);
+    let (s, t) = (
+        source.faces.len() as u64,
+        target.f64.clusters.n_faces as u64,
+    );
+    Ok(PairStats {
+        total: s * (s + t),
+        evaluated: work.pairs,
+        dropped_bound: work.dropped_bound + target_self.dropped_bound,
+    })
 }
 
 /// `D(S, T)` (`1 × 1`) from the source's face centres and area-normals (both `F × 3`, unit and

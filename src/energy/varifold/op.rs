@@ -1,68 +1,58 @@
 //! The fused pairwise varifold op: value and gradient of `D = ⟨S,S⟩ − 2⟨S,T⟩ + ⟨T,T⟩` in one
 //! pass over face pairs, nothing stored per pair.
 //!
-//! Work is split into fixed blocks of source faces (independent of the thread count); each face
-//! sums over the target faces serially and the per-face results are added in face order, so
-//! the result is bit-identical for any number of threads.
+//! Faces are laid out in the order of their [`Clusters`]; each task takes one leaf of source
+//! faces, collects the runs of faces of each set it must meet (all of them, or those the
+//! certified truncation keeps) and sums over them face by face. On `f64`/`f32` tapes with AVX2
+//! and FMA the sums run in [`Lanes`] of 4 (`f64`) or 8 (`f32`) faces with a polynomial `exp`;
+//! otherwise (dual numbers, other CPUs) one face at a time in the tape's scalar. Tasks are
+//! fixed by the data and their results are added in slot order: bit-identical for any number of
+//! threads.
 
+use std::any::TypeId;
+use std::ops::Range;
 use std::sync::Arc;
 
 use autodiff::{CustomOp, Scalar, View};
+use num_traits::Float;
 use rayon::prelude::*;
 
+use super::clusters::{Clusters, LEAF};
 use super::kernels::{KernelPass, Orientation, Spatial, dispatch};
-use super::{Discretization, TargetData};
+use super::lanes::{Arith, Pack, Two};
+#[cfg(target_arch = "x86_64")]
+use super::lanes::{F32x8, F64x4};
+use super::{Discretization, Precision, TargetData, VarifoldParams};
 
-/// Source faces per parallel task.
-const BLOCK: usize = 32;
+/// Zero faces after the slots of every layout, read by vectors that straddle a run's end.
+const ZERO_TAIL: usize = 16;
 /// Squared area below which `reference` mode clamps (areas below 1e-3).
 const REFERENCE_MIN_AREA2: f64 = 1e-6;
 
-/// Faces as structure-of-arrays: centres `c`, area-normals `N`, areas `a`, `1/a` (0 for a zero
-/// area) and the slope `s` of the area, `∂a/∂N = s N`.
-pub(super) struct Faces<T> {
-    c: [Vec<T>; 3],
-    n: [Vec<T>; 3],
-    area: Vec<T>,
-    inv_area: Vec<T>,
-    slope: Vec<T>,
+/// Faces in slot order as structure-of-arrays: centres `c` relative to an origin in units of σ,
+/// normals `n = N/a` (unit, or shorter where `reference` clamps the area; 0 for a zero area),
+/// areas `a` and the slope `s` of the area, `∂a/∂N = s N`. Padding slots and the
+/// [`ZERO_TAIL`] after them are faces of zero area at the origin.
+pub(super) struct Faces<E> {
+    c: [Vec<E>; 3],
+    n: [Vec<E>; 3],
+    area: Vec<E>,
+    slope: Vec<E>,
 }
 
-impl<T: Scalar> Faces<T> {
-    /// From row-major `F × 3` centres and area-normals. `standard`: `a = |N|`; `reference`:
-    /// `a = max(|N|, 10⁻³)` as the published code (`√(max(|N|², 10⁻⁶))`, no slope when clamped).
-    pub fn new(centres: &[T], normals: &[T], discretization: Discretization) -> Self {
-        let f = centres.len() / 3;
-        let mut faces = Faces {
-            c: std::array::from_fn(|i| (0..f).map(|r| centres[3 * r + i]).collect()),
-            n: std::array::from_fn(|i| (0..f).map(|r| normals[3 * r + i]).collect()),
-            area: Vec::with_capacity(f),
-            inv_area: Vec::with_capacity(f),
-            slope: Vec::with_capacity(f),
-        };
-        for r in 0..f {
-            let m = &normals[3 * r..3 * r + 3];
-            let n2 = m[0] * m[0] + m[1] * m[1] + m[2] * m[2];
-            let clamped =
-                discretization == Discretization::Reference && n2 < T::cst(REFERENCE_MIN_AREA2);
-            let (a, inv, slope) = if clamped {
-                let a = T::cst(REFERENCE_MIN_AREA2.sqrt());
-                (a, a.recip(), T::zero())
-            } else if n2 > T::zero() {
-                let a = n2.sqrt();
-                (a, a.recip(), a.recip())
-            } else {
-                (T::zero(), T::zero(), T::zero())
-            };
-            faces.area.push(a);
-            faces.inv_area.push(inv);
-            faces.slope.push(slope);
-        }
-        faces
-    }
-
-    pub fn len(&self) -> usize {
-        self.area.len()
+/// Areas of row-major area-normals: `standard`: `a = |N|`; `reference`: `a = max(|N|, 10⁻³)`
+/// as the published code (`√(max(|N|², 10⁻⁶))`, no slope when clamped). `(a, 1/a, slope)`.
+fn area_of<T: Scalar>(m: &[T], discretization: Discretization) -> (T, T, T) {
+    let n2 = m[0] * m[0] + m[1] * m[1] + m[2] * m[2];
+    if discretization == Discretization::Reference && n2 < T::cst(REFERENCE_MIN_AREA2) {
+        let a = T::cst(REFERENCE_MIN_AREA2.sqrt());
+        (a, Float::recip(a), T::zero())
+    } else if n2 > T::zero() {
+        let a = Float::sqrt(n2);
+        let inv = Float::recip(a);
+        (a, inv, inv)
+    } else {
+        (T::zero(), T::zero(), T::zero())
     }
 }
 
@@ -74,123 +64,634 @@ impl Faces<f64> {
             c: std::array::from_fn(|i| conv(&self.c[i])),
             n: std::array::from_fn(|i| conv(&self.n[i])),
             area: conv(&self.area),
-            inv_area: conv(&self.inv_area),
             slope: conv(&self.slope),
         }
     }
 }
 
-/// Sums over a face set for one source face `f`: `Σ_g kΦ`, `Σ_g (dk/dr²) Φ (c_f − c_g)`,
-/// `Σ_g k Φ_p N_g` and `Σ_g k Φ_A a_g`.
-#[derive(Clone, Copy)]
-struct Sums<T> {
-    value: T,
-    dc: [T; 3],
-    dn: [T; 3],
-    da: T,
+impl<E: Copy + Default> Faces<E> {
+    /// From row-major `F × 3` centres and area-normals in original order, `convert` taking each
+    /// value (centres as `(c − origin)/σ`) to the stored type.
+    fn gather<T: Scalar>(
+        centres: &[T],
+        normals: &[T],
+        frame: &Frame,
+        order: &[u32],
+        convert: impl Fn(T) -> E,
+    ) -> Self {
+        let s = order.len() + ZERO_TAIL;
+        let mut faces = Faces {
+            c: std::array::from_fn(|_| vec![E::default(); s]),
+            n: std::array::from_fn(|_| vec![E::default(); s]),
+            area: vec![E::default(); s],
+            slope: vec![E::default(); s],
+        };
+        for (slot, &f) in order.iter().enumerate() {
+            if f == u32::MAX {
+                continue;
+            }
+            let f = f as usize;
+            let m = &normals[3 * f..3 * f + 3];
+            let (a, inv, slope) = area_of(m, frame.discretization);
+            let inv_sigma = T::cst(frame.inv_sigma);
+            for i in 0..3 {
+                let c = (centres[3 * f + i] - T::cst(frame.origin[i])) * inv_sigma;
+                faces.c[i][slot] = convert(c);
+                faces.n[i][slot] = convert(m[i] * inv);
+            }
+            faces.area[slot] = convert(a);
+            faces.slope[slot] = convert(slope);
+        }
+        faces
+    }
 }
 
-#[inline(always)]
-fn face_sums<T: Scalar, K: Spatial, Z: Orientation>(
-    k: K,
-    z: Z,
-    src: &Faces<T>,
-    f: usize,
-    set: &Faces<T>,
-) -> Sums<T> {
-    let m = set.len();
-    let (cx, cy, cz) = (&set.c[0][..m], &set.c[1][..m], &set.c[2][..m]);
-    let (nx, ny, nz) = (&set.n[0][..m], &set.n[1][..m], &set.n[2][..m]);
-    let (area, inv_area) = (&set.area[..m], &set.inv_area[..m]);
-    let (fc, fnn) = (
-        [src.c[0][f], src.c[1][f], src.c[2][f]],
-        [src.n[0][f], src.n[1][f], src.n[2][f]],
-    );
-    let (fa, finv) = (src.area[f], src.inv_area[f]);
-    let zero = T::zero();
-    let mut s = Sums {
-        value: zero,
-        dc: [zero; 3],
-        dn: [zero; 3],
-        da: zero,
-    };
-    for g in 0..m {
-        let d = [fc[0] - cx[g], fc[1] - cy[g], fc[2] - cz[g]];
-        let (kv, dk) = k.eval(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
-        let p = fnn[0] * nx[g] + fnn[1] * ny[g] + fnn[2] * nz[g];
-        let (phi, phi_p, phi_a) = z.eval(p, fa * area[g], finv * inv_area[g]);
-        s.value += kv * phi;
-        let w = dk * phi;
-        s.dc[0] += w * d[0];
-        s.dc[1] += w * d[1];
-        s.dc[2] += w * d[2];
-        let wp = kv * phi_p;
-        s.dn[0] += wp * nx[g];
-        s.dn[1] += wp * ny[g];
-        s.dn[2] += wp * nz[g];
-        s.da += kv * phi_a * area[g];
-    }
-    s
+/// Face centres and areas in `f64` (for the clusters), from row-major inputs of any scalar.
+pub(super) fn centres_and_areas<T: Scalar>(
+    centres: &[T],
+    normals: &[T],
+    discretization: Discretization,
+) -> (Vec<[f64; 3]>, Vec<f64>) {
+    let c = centres
+        .chunks_exact(3)
+        .map(|c| [c[0].re(), c[1].re(), c[2].re()])
+        .collect();
+    let a = normals
+        .chunks_exact(3)
+        .map(|m| area_of(&[m[0].re(), m[1].re(), m[2].re()], discretization).0)
+        .collect();
+    (c, a)
 }
+
+/// A face set: its clusters and its faces in slot order.
+pub(super) struct Set<'a, E> {
+    pub clusters: &'a Clusters,
+    pub faces: &'a Faces<E>,
+}
+
+/// A face set with its weights `(w_v, w_g)`.
+type Weighted<'a, E> = (Set<'a, E>, (f64, f64));
 
 /// One face set paired with every source face, the value weighted by `value_weight` and the
 /// gradient (w.r.t. the source face, first argument of the kernel) by `grad_weight`.
-pub(super) struct Term<'a, T> {
-    pub set: &'a Faces<T>,
+pub(super) struct Term<'a, E> {
+    pub set: Set<'a, E>,
     pub value_weight: f64,
     pub grad_weight: f64,
 }
 
-/// `Σ_terms w_v Σ_f Σ_g K(f, g)`, and when `grad` is given its gradient w.r.t. the source's
-/// centres then area-normals (`F × 3` each, row-major, concatenated).
-pub(super) struct Pass<'a, T> {
-    pub source: &'a Faces<T>,
-    pub terms: &'a [Term<'a, T>],
-    pub grad: Option<&'a mut Vec<T>>,
+/// What a pass did: face pairs evaluated (real faces only) and the bound on what the
+/// truncation dropped from the weighted value, `Σ |w_v| k(d²) M_P M_Q`.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(super) struct Work {
+    pub pairs: u64,
+    pub dropped_bound: f64,
 }
 
-/// Per source face: value, ∂/∂c (3), ∂/∂N (3).
+impl Work {
+    fn add(&mut self, other: Work) {
+        self.pairs += other.pairs;
+        self.dropped_bound += other.dropped_bound;
+    }
+}
+
+/// Per source slot: value, ∂/∂c (3), ∂/∂N (3).
 const ROW: usize = 7;
+/// Target slots summed in the pair loop's arithmetic before the sums are added in `Sum`
+/// (`f64` for lanes) — also the block kept in cache across a leaf's faces.
+const TILE: usize = 512;
 
-impl<T: Scalar> KernelPass for Pass<'_, T> {
-    type Output = T;
+/// `run` cut into pieces of at most [`TILE`] slots.
+fn tiles(run: Range<usize>) -> impl Iterator<Item = Range<usize>> {
+    run.clone()
+        .step_by(TILE)
+        .map(move |start| start..(start + TILE).min(run.end))
+}
 
-    fn run<K: Spatial, Z: Orientation>(self, k: K, z: Z) -> T {
-        let src = self.source;
-        let f_count = src.len();
-        let mut rows = vec![T::zero(); ROW * f_count];
-        let face_row = |f: usize, row: &mut [T]| {
-            for term in self.terms {
-                let s = face_sums(k, z, src, f, term.set);
-                let (wv, wg) = (T::cst(term.value_weight), T::cst(term.grad_weight));
-                let slope = s.da * src.slope[f];
-                row[0] += wv * s.value;
-                for i in 0..3 {
-                    // ∂k/∂c_f = 2 (dk/dr²) (c_f − c_g)
-                    row[1 + i] += wg * (s.dc[i] + s.dc[i]);
-                    row[4 + i] += wg * (s.dn[i] + slope * src.n[i][f]);
+/// A source face broadcast to every lane: scaled centre and normal.
+struct Source<P> {
+    c: [P; 3],
+    n: [P; 3],
+}
+
+/// Over a run of faces `g` (`ρ`, `d`, `u` of the pair with the source face): `Σ k a_g ζ`,
+/// `Σ k' a_g ζ d`, `Σ k a_g ζ' n_g` and `Σ k a_g (ζ − u ζ')` (see `kernels`).
+#[derive(Clone, Copy)]
+struct Sums<P> {
+    value: P,
+    dc: [P; 3],
+    dn: [P; 3],
+    da: P,
+}
+
+impl<P: Arith> Sums<P> {
+    #[inline(always)]
+    fn zero() -> Self {
+        Sums {
+            value: P::zero(),
+            dc: [P::zero(); 3],
+            dn: [P::zero(); 3],
+            da: P::zero(),
+        }
+    }
+}
+
+impl<P: Pack> Sums<P> {
+    #[inline(always)]
+    fn add_into(self, s: &mut Sums<P::Sum>) {
+        s.value += self.value.reduce();
+        for i in 0..3 {
+            s.dc[i] += self.dc[i].reduce();
+            s.dn[i] += self.dn[i].reduce();
+        }
+        s.da += self.da.reduce();
+    }
+}
+
+/// The pair loop: source face `f` against slots `run` of `set`, `P::LANES` at a time.
+#[inline(always)]
+fn run_sums<P: Pack, K: Spatial, Z: Orientation>(
+    k: K,
+    z: Z,
+    f: &Source<P>,
+    set: &Faces<P::Elem>,
+    run: Range<usize>,
+    mut s: Sums<P>,
+) -> Sums<P> {
+    let mut g = run.start;
+    while g + P::LANES <= run.end {
+        s = pair_sums(k, z, f, set, g, g + P::LANES / 2, s);
+        g += P::LANES;
+    }
+    if g < run.end {
+        // Half a vector left (runs hold whole leaves): the other half reads zero faces.
+        let zero = set.area.len() - ZERO_TAIL;
+        s = pair_sums(k, z, f, set, g, zero, s);
+    }
+    s
+}
+
+/// [`run_sums`] for one vector of target faces, read by [`Pack::load_split`] at `(g, rest)`.
+/// (No closures: they would not inherit the caller's target features.)
+#[inline(always)]
+fn pair_sums<P: Pack, K: Spatial, Z: Orientation>(
+    k: K,
+    z: Z,
+    f: &Source<P>,
+    set: &Faces<P::Elem>,
+    g: usize,
+    rest: usize,
+    mut s: Sums<P>,
+) -> Sums<P> {
+    macro_rules! load {
+        ($column:expr) => {
+            P::load_split(&$column, g, rest)
+        };
+    }
+    let d = [
+        f.c[0] - load!(set.c[0]),
+        f.c[1] - load!(set.c[1]),
+        f.c[2] - load!(set.c[2]),
+    ];
+    let rho = d[0].mul_add(d[0], d[1].mul_add(d[1], d[2] * d[2]));
+    let (kv, ratio) = k.eval(rho);
+    let ng = [load!(set.n[0]), load!(set.n[1]), load!(set.n[2])];
+    let u = f.n[0].mul_add(ng[0], f.n[1].mul_add(ng[1], f.n[2] * ng[2]));
+    let (zeta, dzeta, rest) = z.eval(u);
+    let ka = kv * load!(set.area);
+    let kaz = ka * zeta;
+    s.value = s.value + kaz;
+    let w = ratio * kaz;
+    let kad = ka * dzeta;
+    for i in 0..3 {
+        s.dc[i] = w.mul_add(d[i], s.dc[i]);
+        s.dn[i] = kad.mul_add(ng[i], s.dn[i]);
+    }
+    s.da = ka.mul_add(rest, s.da);
+    s
+}
+
+/// A pass over the source leaves: the source set, the terms, the squared cut-off distance of
+/// the truncation (∞: exact) and the spatial kernel's bound `k(d²)` for the dropped mass.
+struct Job<'a, E> {
+    source: Set<'a, E>,
+    terms: &'a [Term<'a, E>],
+    cutoff2: f64,
+}
+
+/// The runs of `term`'s set that source leaf `leaf` may meet (whole leaves), and the bound on
+/// what the nodes skipped at leaf level drop.
+fn collect_runs<E, K: Spatial>(
+    k: K,
+    job: &Job<'_, E>,
+    leaf: usize,
+    term: &Term<'_, E>,
+    runs: &mut Vec<Range<usize>>,
+) -> Work {
+    let query = job.source.clusters.leaf_bounds(leaf);
+    let dropped = term
+        .set
+        .clusters
+        .collect(query, job.cutoff2, |d2| k.bound(d2), runs);
+    Work {
+        pairs: 0,
+        dropped_bound: term.value_weight.abs() * dropped,
+    }
+}
+
+/// Rows of the source faces of `leaf` (`rows` holds `ROW` values per slot of the leaf) and
+/// the work done.
+#[inline(always)]
+fn leaf_rows<P: Pack, K: Spatial, Z: Orientation>(
+    k: K,
+    z: Z,
+    job: &Job<'_, P::Elem>,
+    leaf: usize,
+    rows: &mut [P::Sum],
+) {
+    let src = job.source.faces;
+    let slots = job.source.clusters.leaf_slots(leaf);
+    let n_real = job.source.clusters.real_in(&slots);
+    let (mut runs, mut face_runs) = (Vec::new(), Vec::new());
+    for term in job.terms {
+        let set = &term.set;
+        let query = job.source.clusters.leaf_bounds(leaf);
+        set.clusters.collect(query, job.cutoff2, |_| 0.0, &mut runs);
+        let (wv, wg) = (
+            <P::Sum as Scalar>::cst(term.value_weight),
+            <P::Sum as Scalar>::cst(term.grad_weight),
+        );
+        let mut sums = [Sums::<P::Sum>::zero(); LEAF];
+        let mut pieces = runs.iter().flat_map(|r| tiles(r.clone()));
+        let mut tile = Vec::new();
+        loop {
+            // The next ≤ TILE target slots, so they stay in cache across the leaf's faces.
+            tile.clear();
+            let mut size = 0;
+            for piece in pieces.by_ref() {
+                size += piece.len();
+                tile.push(piece);
+                if size >= TILE {
+                    break;
                 }
             }
-        };
-        rows.par_chunks_mut(ROW * BLOCK)
-            .enumerate()
-            .for_each(|(b, chunk)| {
-                for (i, row) in chunk.chunks_exact_mut(ROW).enumerate() {
-                    face_row(b * BLOCK + i, row);
+            if tile.is_empty() {
+                break;
+            }
+            for (i, sum) in sums.iter_mut().take(n_real).enumerate() {
+                let f = slots.start + i;
+                // (No closures around the lane code: they would not inherit the caller's
+                // target features.)
+                let splat3 = |v: &[Vec<P::Elem>; 3]| [v[0][f], v[1][f], v[2][f]];
+                let (c, n) = (splat3(&src.c), splat3(&src.n));
+                let source = Source {
+                    c: [P::splat(c[0]), P::splat(c[1]), P::splat(c[2])],
+                    n: [P::splat(n[0]), P::splat(n[1]), P::splat(n[2])],
+                };
+                set.clusters.near_face(
+                    &tile,
+                    job.source.clusters,
+                    f,
+                    job.cutoff2,
+                    |_| 0.0,
+                    &mut face_runs,
+                );
+                let mut lanes = Sums::<P>::zero();
+                for run in &face_runs {
+                    lanes = run_sums(k, z, &source, set.faces, run.clone(), lanes);
                 }
-            });
-        if let Some(grad) = self.grad {
-            grad.clear();
-            grad.resize(6 * f_count, T::zero());
-            let (gc, gn) = grad.split_at_mut(3 * f_count);
-            for (f, row) in rows.chunks_exact(ROW).enumerate() {
+                lanes.add_into(sum);
+            }
+        }
+        // ∂ρ/∂c_f = 2 (c_f − c_g)/σ² = (2/σ) d in scaled units.
+        let two_over_sigma = <P::Sum as Scalar>::cst(2.0 * k.inv_sigma2().sqrt());
+        for (i, (row, s)) in rows
+            .chunks_exact_mut(ROW)
+            .zip(&sums)
+            .take(n_real)
+            .enumerate()
+        {
+            let f = slots.start + i;
+            let area = P::to_sum(src.area[f]);
+            // ∂a_f/∂N_f = s N_f = s a_f n_f
+            let slope = s.da * P::to_sum(src.slope[f]) * area;
+            row[0] += wv * area * s.value;
+            for j in 0..3 {
+                row[1 + j] += wg * area * two_over_sigma * s.dc[j];
+                row[4 + j] += wg * (s.dn[j] + slope * P::to_sum(src.n[j][f]));
+            }
+        }
+    }
+}
+
+/// [`leaf_rows`] in lanes, compiled for AVX2 + FMA.
+///
+/// # Safety
+/// The CPU must support AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn leaf_rows_avx2<P: Pack<Sum = f64>, K: Spatial, Z: Orientation>(
+    k: K,
+    z: Z,
+    job: &Job<'_, P::Elem>,
+    leaf: usize,
+    rows: &mut [f64],
+) {
+    leaf_rows::<P, K, Z>(k, z, job, leaf, rows)
+}
+
+/// True when this CPU runs the lane kernels.
+pub(super) fn has_lanes() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// All leaves of `job` in parallel: rows in slot order.
+fn all_rows<S: Scalar, E: Sync>(
+    job: &Job<'_, E>,
+    leaf: impl Fn(&Job<'_, E>, usize, &mut [S]) + Sync,
+) -> Vec<S> {
+    let clusters = job.source.clusters;
+    let mut rows = vec![S::zero(); ROW * clusters.n_slots()];
+    rows.par_chunks_mut(ROW * LEAF)
+        .enumerate()
+        .for_each(|(l, chunk)| leaf(job, l, chunk));
+    rows
+}
+
+/// Value (`Σ_terms w_v Σ_f Σ_g K(f, g)`), gradient rows per slot and work, on the lanes of
+/// `E` when `lanes`, else face by face in `T`.
+struct Pass<'a, T> {
+    job: Job<'a, T>,
+}
+
+impl<T: Scalar> KernelPass for Pass<'_, T> {
+    type Output = Vec<T>;
+
+    fn run<K: Spatial, Z: Orientation>(self, k: K, z: Z) -> Vec<T> {
+        all_rows(&self.job, |job, l, rows| {
+            leaf_rows::<T, K, Z>(k, z, job, l, rows)
+        })
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+struct LanePass<'a, P: Pack> {
+    job: Job<'a, P::Elem>,
+}
+
+#[cfg(target_arch = "x86_64")]
+impl<P: Pack<Sum = f64>> KernelPass for LanePass<'_, P> {
+    type Output = Vec<f64>;
+
+    fn run<K: Spatial, Z: Orientation>(self, k: K, z: Z) -> Vec<f64> {
+        // SAFETY: lane passes are only built when `has_lanes()` holds.
+        all_rows(&self.job, |job, l, rows| unsafe {
+            leaf_rows_avx2::<P, K, Z>(k, z, job, l, rows)
+        })
+    }
+}
+
+/// A prepared face set of one precision: its faces and clusters.
+pub(super) struct Prepared<E> {
+    pub clusters: Clusters,
+    pub faces: Faces<E>,
+}
+
+impl<E> Prepared<E> {
+    pub fn set(&self) -> Set<'_, E> {
+        Set {
+            clusters: &self.clusters,
+            faces: &self.faces,
+        }
+    }
+}
+
+/// Where a pass puts its faces: centres become `(c − origin)/σ`; areas by `discretization`.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Frame {
+    pub origin: [f64; 3],
+    pub inv_sigma: f64,
+    pub discretization: Discretization,
+}
+
+impl Frame {
+    pub fn new(params: &VarifoldParams, origin: [f64; 3]) -> Self {
+        Frame {
+            origin,
+            inv_sigma: params.sigma.recip(),
+            discretization: params.discretization,
+        }
+    }
+}
+
+/// Prepares row-major centres and area-normals of any scalar in `E`.
+pub(super) fn prepare<T: Scalar, E: Copy + Default>(
+    centres: &[T],
+    normals: &[T],
+    frame: &Frame,
+    convert: impl Fn(T) -> E,
+) -> Prepared<E> {
+    let (c, a) = centres_and_areas(centres, normals, frame.discretization);
+    let clusters = Clusters::new(&c, &a);
+    let faces = Faces::gather(centres, normals, frame, &clusters.order, convert);
+    Prepared { clusters, faces }
+}
+
+/// The squared distance beyond which the truncation `τ` skips blocks (∞ for `τ = 0`).
+pub(super) fn cutoff2(params: &VarifoldParams) -> f64 {
+    struct Cutoff(f64);
+    impl KernelPass for Cutoff {
+        type Output = f64;
+        fn run<K: Spatial, Z: Orientation>(self, k: K, _: Z) -> f64 {
+            if self.0 > 0.0 {
+                k.cutoff2(self.0)
+            } else {
+                f64::INFINITY
+            }
+        }
+    }
+    dispatch(params, Cutoff(params.truncation))
+}
+
+/// `(Σ_terms w_v ⟨S, set⟩, ∂/∂(centres, area-normals) of Σ_terms w_g ⟨S, set⟩)` for a source
+/// given row-major in `T` (centres taken relative to `origin`); the sets are the source itself
+/// and the target, each optional with its weights `(w_v, w_g)`. Gradient in original face
+/// order, `F × 3` centres then `F × 3` normals.
+pub(super) fn evaluate<T: Scalar>(
+    params: &VarifoldParams,
+    centres: &[T],
+    normals: &[T],
+    origin: [f64; 3],
+    self_weights: Option<(f64, f64)>,
+    target: Option<(&TargetData, (f64, f64))>,
+    want_grad: bool,
+) -> (T, Option<Vec<T>>) {
+    let primal =
+        TypeId::of::<T>() == TypeId::of::<f64>() || TypeId::of::<T>() == TypeId::of::<f32>();
+    let frame = Frame::new(params, origin);
+    let cut = cutoff2(params);
+    let term = |set, (value_weight, grad_weight): (f64, f64)| Term {
+        set,
+        value_weight,
+        grad_weight,
+    };
+    #[cfg(target_arch = "x86_64")]
+    let lanes = primal && has_lanes();
+    #[cfg(not(target_arch = "x86_64"))]
+    let lanes = false;
+    let (rows, order): (Vec<T>, Vec<u32>) = if lanes {
+        #[cfg(target_arch = "x86_64")]
+        let (rows, order) = match params.precision {
+            Precision::F64 => {
+                let src = prepare(centres, normals, &frame, |x: T| x.re());
+                let t = target.map(|(t, w)| (t.f64.set(), w));
+                let rows = lane_pass::<Two<F64x4>>(params, &src, self_weights, t, cut);
+                (rows, src.clusters.order)
+            }
+            Precision::F32 => {
+                let src = prepare(centres, normals, &frame, |x: T| x.re() as f32);
+                let t = target.map(|(t, w)| (t.f32.set(), w));
+                let rows = lane_pass::<Two<F32x8>>(params, &src, self_weights, t, cut);
+                (rows, src.clusters.order)
+            }
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        let (rows, order) = (Vec::<f64>::new(), Vec::new());
+        (rows.into_iter().map(T::cst).collect(), order)
+    } else {
+        let src = prepare(centres, normals, &frame, |x: T| x);
+        let cast = target.map(|(t, w)| (&t.f64.clusters, t.f64.faces.cast::<T>(), w));
+        let mut terms: Vec<_> = self_weights
+            .map(|w| term(src.set(), w))
+            .into_iter()
+            .collect();
+        if let Some((clusters, faces, w)) = &cast {
+            terms.push(term(Set { clusters, faces }, *w));
+        }
+        let job = Job {
+            source: src.set(),
+            terms: &terms,
+            cutoff2: cut,
+        };
+        let rows = dispatch(params, Pass { job });
+        let order = src.clusters.order.clone();
+        (rows, order)
+    };
+    let value = rows.chunks_exact(ROW).fold(T::zero(), |acc, r| acc + r[0]);
+    let grad = want_grad.then(|| {
+        let f_count = centres.len() / 3;
+        let mut grad = vec![T::zero(); 6 * f_count];
+        let (gc, gn) = grad.split_at_mut(3 * f_count);
+        for (row, &f) in rows.chunks_exact(ROW).zip(&order) {
+            if f != u32::MAX {
+                let f = f as usize;
                 gc[3 * f..3 * f + 3].copy_from_slice(&row[1..4]);
                 gn[3 * f..3 * f + 3].copy_from_slice(&row[4..7]);
             }
         }
-        rows.chunks_exact(ROW)
-            .fold(T::zero(), |acc, row| acc + row[0])
+        grad
+    });
+    (value, grad)
+}
+
+/// The lane pass of a prepared source in `E` against itself and optionally a target set.
+#[cfg(target_arch = "x86_64")]
+fn lane_pass<P: Pack<Sum = f64>>(
+    params: &VarifoldParams,
+    src: &Prepared<P::Elem>,
+    self_weights: Option<(f64, f64)>,
+    target: Option<Weighted<'_, P::Elem>>,
+    cutoff2: f64,
+) -> Vec<f64> {
+    let mut terms: Vec<_> = self_weights
+        .map(|(value_weight, grad_weight)| Term {
+            set: src.set(),
+            value_weight,
+            grad_weight,
+        })
+        .into_iter()
+        .collect();
+    if let Some((set, (value_weight, grad_weight))) = target {
+        terms.push(Term {
+            set,
+            value_weight,
+            grad_weight,
+        });
     }
+    let job = Job {
+        source: src.set(),
+        terms: &terms,
+        cutoff2,
+    };
+    dispatch(params, LanePass::<P> { job })
+}
+
+/// The work of a pass of `source` against each set (`None`: the source itself) with its value
+/// weight, without evaluating the kernel.
+pub(super) fn work(
+    params: &VarifoldParams,
+    source: &Prepared<f64>,
+    sets: &[(Option<&Prepared<f64>>, f64)],
+) -> Work {
+    struct Count<'a>(&'a Job<'a, f64>);
+    impl KernelPass for Count<'_> {
+        type Output = Work;
+        fn run<K: Spatial, Z: Orientation>(self, k: K, _: Z) -> Work {
+            let job = self.0;
+            let leaves = job.source.clusters.n_leaves();
+            let per_leaf: Vec<Work> = (0..leaves)
+                .into_par_iter()
+                .map(|leaf| {
+                    let (mut runs, mut face_runs) = (Vec::new(), Vec::new());
+                    let mut w = Work::default();
+                    let slots = job.source.clusters.leaf_slots(leaf);
+                    let n_real = job.source.clusters.real_in(&slots);
+                    for term in job.terms {
+                        w.add(collect_runs(k, job, leaf, term, &mut runs));
+                        for f in slots.clone().take(n_real) {
+                            let (pairs, dropped) = term.set.clusters.near_face(
+                                &runs,
+                                job.source.clusters,
+                                f,
+                                job.cutoff2,
+                                |d2| k.bound(d2),
+                                &mut face_runs,
+                            );
+                            w.add(Work {
+                                pairs,
+                                dropped_bound: term.value_weight.abs() * dropped,
+                            });
+                        }
+                    }
+                    w
+                })
+                .collect();
+            let mut total = Work::default();
+            per_leaf.into_iter().for_each(|w| total.add(w));
+            total
+        }
+    }
+    let terms: Vec<Term<'_, f64>> = sets
+        .iter()
+        .map(|&(set, value_weight)| Term {
+            set: set.unwrap_or(source).set(),
+            value_weight,
+            grad_weight: 0.0,
+        })
+        .collect();
+    let job = Job {
+        source: source.set(),
+        terms: &terms,
+        cutoff2: cutoff2(params),
+    };
+    dispatch(params, Count(&job))
 }
 
 /// `D(S, T)` as a tape op on the source's face centres and area-normals (both `F × 3`).
@@ -212,30 +713,17 @@ impl<T: Scalar> CustomOp<T> for VarifoldOp {
     }
 
     fn forward(&self, inputs: &[View<'_, T>], out: &mut [T], saved: &mut Vec<T>) {
-        let params = &self.target.params;
-        let source = Faces::new(inputs[0].data, inputs[1].data, params.discretization);
-        let target: Faces<T> = self.target.faces.cast();
-        let terms = [
-            Term {
-                set: &source,
-                value_weight: 1.0,
-                grad_weight: 2.0,
-            },
-            Term {
-                set: &target,
-                value_weight: -2.0,
-                grad_weight: -2.0,
-            },
-        ];
-        let cross_and_self = dispatch(
-            params,
-            Pass {
-                source: &source,
-                terms: &terms,
-                grad: Some(saved),
-            },
+        let (value, grad) = evaluate(
+            &self.target.params,
+            inputs[0].data,
+            inputs[1].data,
+            self.target.origin,
+            Some((1.0, 2.0)),
+            Some((&self.target, (-2.0, -2.0))),
+            true,
         );
-        out[0] = cross_and_self + T::cst(self.target.self_term);
+        *saved = grad.unwrap_or_default();
+        out[0] = value + T::cst(self.target.self_term);
     }
 
     fn backward(

@@ -1,0 +1,328 @@
+//! Spatial clusters of faces: the block structure of the pair loop and of its certified
+//! truncation.
+//!
+//! Faces are ordered by a median-split tree on their centres (split on the longest side of the
+//! node's bounding box), so that every leaf holds [`LEAF`] consecutive faces (only the last one
+//! fewer) and every node a consecutive run of leaves. A query box then collects the runs of
+//! faces it must be paired with: a node whose box is at squared distance ≥ `cutoff²` from the
+//! query is skipped, and `k(d_min²) · M_query · M_node` (masses = sums of areas) is added to the
+//! dropped bound, which is rigorous because every orientation weight obeys
+//! `|Φ(f, g)| ≤ a_f a_g` and the spatial kernels decrease with the distance.
+
+use std::ops::Range;
+
+/// Faces per leaf (a multiple of every lane count).
+pub(super) const LEAF: usize = 8;
+/// Slots are padded to a multiple of this with faces of zero area.
+pub(super) const PAD: usize = 8;
+
+/// A box and the area it holds.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Bounds {
+    lo: [f64; 3],
+    hi: [f64; 3],
+    pub mass: f64,
+}
+
+impl Bounds {
+    /// Squared distance from a point (0 inside).
+    #[inline(always)]
+    pub fn distance2_to(&self, p: [f64; 3]) -> f64 {
+        (0..3)
+            .map(|i| {
+                let gap = (self.lo[i] - p[i]).max(p[i] - self.hi[i]);
+                if gap > 0.0 { gap * gap } else { 0.0 }
+            })
+            .sum()
+    }
+
+    /// Squared distance between two boxes (0 when they overlap).
+    pub fn distance2(&self, other: &Bounds) -> f64 {
+        (0..3)
+            .map(|i| {
+                let gap = (self.lo[i] - other.hi[i]).max(other.lo[i] - self.hi[i]);
+                if gap > 0.0 { gap * gap } else { 0.0 }
+            })
+            .sum()
+    }
+}
+
+struct Node {
+    bounds: Bounds,
+    /// The first of its leaves.
+    first: usize,
+    /// Child node indices, `None` for a leaf.
+    children: Option<(usize, usize)>,
+}
+
+/// The order of a face set and its tree.
+pub(super) struct Clusters {
+    /// Original face index at each slot, `u32::MAX` for padding.
+    pub order: Vec<u32>,
+    /// Real faces.
+    pub n_faces: usize,
+    /// Centre and area of the face at each slot (`f64`, zero for padding).
+    pub points: Vec<[f64; 3]>,
+    pub areas: Vec<f64>,
+    nodes: Vec<Node>,
+    /// Node index of each leaf.
+    leaves: Vec<usize>,
+}
+
+impl Clusters {
+    /// From face centres and areas (`f64`, original order).
+    pub fn new(centres: &[[f64; 3]], areas: &[f64]) -> Self {
+        let n_faces = centres.len();
+        let mut ids: Vec<u32> = (0..n_faces as u32).collect();
+        let mut clusters = Clusters {
+            order: Vec::new(),
+            n_faces,
+            points: Vec::new(),
+            areas: Vec::new(),
+            nodes: Vec::new(),
+            leaves: Vec::new(),
+        };
+        if n_faces > 0 {
+            clusters.build(&mut ids, 0, centres, areas);
+        }
+        ids.resize(n_faces.div_ceil(PAD) * PAD, u32::MAX);
+        let slot = |f: u32| (f != u32::MAX).then_some(f as usize);
+        clusters.points = ids
+            .iter()
+            .map(|&f| slot(f).map_or([0.0; 3], |f| centres[f]))
+            .collect();
+        clusters.areas = ids
+            .iter()
+            .map(|&f| slot(f).map_or(0.0, |f| areas[f]))
+            .collect();
+        clusters.order = ids;
+        clusters
+    }
+
+    fn build(
+        &mut self,
+        ids: &mut [u32],
+        first: usize,
+        centres: &[[f64; 3]],
+        areas: &[f64],
+    ) -> usize {
+        let mut b = Bounds {
+            lo: [f64::INFINITY; 3],
+            hi: [f64::NEG_INFINITY; 3],
+            mass: 0.0,
+        };
+        for &f in ids.iter() {
+            let c = centres[f as usize];
+            for ((lo, hi), x) in b.lo.iter_mut().zip(&mut b.hi).zip(c) {
+                *lo = lo.min(x);
+                *hi = hi.max(x);
+            }
+            b.mass += areas[f as usize];
+        }
+        let count = ids.len().div_ceil(LEAF);
+        let index = self.nodes.len();
+        self.nodes.push(Node {
+            bounds: b,
+            first,
+            children: None,
+        });
+        if count == 1 {
+            self.leaves.push(index);
+            return index;
+        }
+        let axis = (0..3)
+            .max_by(|&i, &j| (b.hi[i] - b.lo[i]).total_cmp(&(b.hi[j] - b.lo[j])))
+            .unwrap_or(0);
+        let left_faces = count.div_ceil(2) * LEAF;
+        ids.select_nth_unstable_by(left_faces, |&p, &q| {
+            centres[p as usize][axis].total_cmp(&centres[q as usize][axis])
+        });
+        let (left, right) = ids.split_at_mut(left_faces);
+        let l = self.build(left, first, centres, areas);
+        let r = self.build(right, first + count.div_ceil(2), centres, areas);
+        self.nodes[index].children = Some((l, r));
+        index
+    }
+
+    pub fn n_leaves(&self) -> usize {
+        self.leaves.len()
+    }
+
+    #[inline(always)]
+    pub fn n_slots(&self) -> usize {
+        self.order.len()
+    }
+
+    /// Slots of leaf `leaf`.
+    #[inline(always)]
+    pub fn leaf_slots(&self, leaf: usize) -> Range<usize> {
+        let start = leaf * LEAF;
+        start..(start + LEAF).min(self.n_slots())
+    }
+
+    #[inline(always)]
+    pub fn leaf_bounds(&self, leaf: usize) -> &Bounds {
+        &self.nodes[self.leaves[leaf]].bounds
+    }
+
+    /// Appends to `runs` the slot runs of this set within squared distance `cutoff2` of `query`
+    /// (consecutive runs merged; everything when `cutoff2` is infinite) and returns the
+    /// dropped bound `Σ k(d²) M_query M_node` over the skipped nodes.
+    pub fn collect(
+        &self,
+        query: &Bounds,
+        cutoff2: f64,
+        kernel: impl Fn(f64) -> f64,
+        runs: &mut Vec<Range<usize>>,
+    ) -> f64 {
+        runs.clear();
+        if self.nodes.is_empty() {
+            return 0.0;
+        }
+        if cutoff2.is_infinite() {
+            runs.push(0..self.n_slots());
+            return 0.0;
+        }
+        let mut dropped = 0.0;
+        let mut stack = vec![0usize];
+        while let Some(n) = stack.pop() {
+            let node = &self.nodes[n];
+            let d2 = query.distance2(&node.bounds);
+            if d2 >= cutoff2 {
+                dropped += kernel(d2) * query.mass * node.bounds.mass;
+                continue;
+            }
+            match node.children {
+                // Right first so runs come out in slot order.
+                Some((l, r)) => stack.extend([r, l]),
+                None => {
+                    let start = node.first * LEAF;
+                    let end = (start + LEAF).min(self.n_slots());
+                    match runs.last_mut() {
+                        Some(last) if last.end == start => last.end = end,
+                        _ => runs.push(start..end),
+                    }
+                }
+            }
+        }
+        dropped
+    }
+
+    /// Sets `runs` to the runs of slots of `pieces` (whole leaves) whose leaf lies within
+    /// squared distance `cutoff2` of the face at `slot` of `source`, and returns the pairs
+    /// they hold and the bound `Σ k(d²) a_f M_leaf` over the leaves skipped.
+    #[inline(always)]
+    pub fn near_face(
+        &self,
+        pieces: &[Range<usize>],
+        source: &Clusters,
+        slot: usize,
+        cutoff2: f64,
+        kernel: impl Fn(f64) -> f64,
+        runs: &mut Vec<Range<usize>>,
+    ) -> (u64, f64) {
+        runs.clear();
+        let mut pairs = 0;
+        if cutoff2.is_infinite() {
+            for piece in pieces {
+                pairs += self.real_in(piece) as u64;
+                runs.push(piece.clone());
+            }
+            return (pairs, 0.0);
+        }
+        let (p, a) = (source.points[slot], source.areas[slot]);
+        let mut dropped = 0.0;
+        for piece in pieces {
+            let mut open: Option<Range<usize>> = None;
+            for leaf in piece.start / LEAF..piece.end.div_ceil(LEAF) {
+                let bounds = self.leaf_bounds(leaf);
+                let d2 = bounds.distance2_to(p);
+                let slots = self.leaf_slots(leaf);
+                if d2 >= cutoff2 {
+                    dropped += kernel(d2) * a * bounds.mass;
+                    if let Some(run) = open.take() {
+                        pairs += self.real_in(&run) as u64;
+                        runs.push(run);
+                    }
+                } else {
+                    open = Some(open.map_or(slots.clone(), |run| run.start..slots.end));
+                }
+            }
+            if let Some(run) = open {
+                pairs += self.real_in(&run) as u64;
+                runs.push(run);
+            }
+        }
+        (pairs, dropped)
+    }
+
+    /// Real faces in a slot run (padding sits at the end of the slots).
+    #[inline(always)]
+    pub fn real_in(&self, run: &Range<usize>) -> usize {
+        run.end.min(self.n_faces).saturating_sub(run.start)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn grid(n: usize) -> (Vec<[f64; 3]>, Vec<f64>) {
+        let centres: Vec<[f64; 3]> = (0..n)
+            .map(|i| {
+                [
+                    (i % 13) as f64,
+                    ((i / 13) % 7) as f64,
+                    (i / 91) as f64 * 0.5,
+                ]
+            })
+            .collect();
+        let areas = (0..n).map(|i| 1.0 + (i % 3) as f64).collect();
+        (centres, areas)
+    }
+
+    #[test]
+    fn leaves_partition_the_faces_in_full_blocks() {
+        let (centres, areas) = grid(1000);
+        let c = Clusters::new(&centres, &areas);
+        assert_eq!(c.n_leaves(), 1000usize.div_ceil(LEAF));
+        assert_eq!(c.n_slots(), 1000usize.div_ceil(PAD) * PAD);
+        let mut seen: Vec<u32> = c.order.iter().copied().filter(|&f| f != u32::MAX).collect();
+        seen.sort_unstable();
+        assert_eq!(seen, (0..1000).collect::<Vec<_>>());
+        assert!(c.order[..1000].iter().all(|&f| f != u32::MAX));
+        let mass: f64 = (0..c.n_leaves()).map(|l| c.leaf_bounds(l).mass).sum();
+        assert!((mass - areas.iter().sum::<f64>()).abs() < 1e-9);
+    }
+
+    #[test]
+    fn collect_keeps_every_near_face_and_bounds_the_rest() {
+        let (centres, areas) = grid(1000);
+        let c = Clusters::new(&centres, &areas);
+        let kernel = |d2: f64| (-d2).exp();
+        for leaf in [0, 17, c.n_leaves() - 1] {
+            let q = c.leaf_bounds(leaf);
+            let mut runs = Vec::new();
+            let dropped = c.collect(q, 9.0, kernel, &mut runs);
+            let kept: Vec<usize> = runs.iter().flat_map(|r| r.clone()).collect();
+            let mut bound = 0.0;
+            for slot in 0..1000 {
+                let f = c.order[slot] as usize;
+                let p = Bounds {
+                    lo: centres[f],
+                    hi: centres[f],
+                    mass: areas[f],
+                };
+                let d2 = q.distance2(&p);
+                if !kept.contains(&slot) {
+                    assert!(d2 >= 9.0 - 1e-12, "a face within the cutoff was skipped");
+                    bound += kernel(d2) * q.mass * areas[f];
+                }
+            }
+            assert!(bound <= dropped * (1.0 + 1e-12), "{bound} > {dropped}");
+            let mut all = Vec::new();
+            assert_eq!(c.collect(q, f64::INFINITY, kernel, &mut all), 0.0);
+            assert_eq!(all, vec![0..c.n_slots()]);
+        }
+    }
+}

@@ -1,0 +1,195 @@
+//! The arithmetic the pair loop is written in: [`Arith`] (what the kernels need) and [`Pack`]
+//! (loads of consecutive faces and the reduction of a sum), implemented by every
+//! [`Scalar`] (one face at a time, dual numbers included) and, on x86-64, by the AVX2 vectors
+//! of `avx2` (4 `f64` or 8 `f32` faces at a time, fused multiply-adds, polynomial `exp`).
+
+use std::ops::{Add, Mul, Neg, Sub};
+
+#[cfg(target_arch = "x86_64")]
+pub(super) use super::avx2::{F32x8, F64x4};
+
+use autodiff::Scalar;
+
+/// What the spatial and orientation kernels compute with.
+pub(super) trait Arith:
+    Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Neg<Output = Self>
+{
+    fn cst(x: f64) -> Self;
+    fn exp(self) -> Self;
+    /// `(exp a, exp b)`, interleaved where that helps.
+    #[inline(always)]
+    fn exp2(a: Self, b: Self) -> (Self, Self) {
+        (a.exp(), b.exp())
+    }
+    fn recip(self) -> Self;
+    fn abs(self) -> Self;
+    /// ±1 by the sign bit (so ±1 at ±0).
+    fn signum(self) -> Self;
+    /// `self · b + c` (fused for [`Lanes`], two roundings for scalars).
+    fn mul_add(self, b: Self, c: Self) -> Self;
+
+    #[inline(always)]
+    fn zero() -> Self {
+        Self::cst(0.0)
+    }
+    #[inline(always)]
+    fn one() -> Self {
+        Self::cst(1.0)
+    }
+}
+
+/// `LANES` consecutive faces of a structure-of-arrays column.
+pub(super) trait Pack: Arith {
+    /// What the columns store.
+    type Elem: Copy + Send + Sync;
+    /// What sums are carried in across blocks of target faces.
+    type Sum: Scalar;
+    const LANES: usize;
+
+    /// `column[i..i + LANES]`.
+    fn load(column: &[Self::Elem], i: usize) -> Self;
+    /// A vector whose first half is at `i` and the rest at `rest` (for runs that end half-way
+    /// through a vector; `rest` points at zero faces).
+    #[inline(always)]
+    fn load_split(column: &[Self::Elem], i: usize, _rest: usize) -> Self {
+        Self::load(column, i)
+    }
+    fn splat(x: Self::Elem) -> Self;
+    /// The sum of the lanes.
+    fn reduce(self) -> Self::Sum;
+    /// An element as a sum.
+    fn to_sum(x: Self::Elem) -> Self::Sum;
+}
+
+impl<T: Scalar> Arith for T {
+    #[inline(always)]
+    fn cst(x: f64) -> Self {
+        Scalar::cst(x)
+    }
+    #[inline(always)]
+    fn exp(self) -> Self {
+        num_traits::Float::exp(self)
+    }
+    #[inline(always)]
+    fn recip(self) -> Self {
+        num_traits::Float::recip(self)
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        num_traits::Float::abs(self)
+    }
+    #[inline(always)]
+    fn signum(self) -> Self {
+        num_traits::Float::signum(self)
+    }
+    #[inline(always)]
+    fn mul_add(self, b: Self, c: Self) -> Self {
+        self * b + c
+    }
+}
+
+impl<T: Scalar> Pack for T {
+    type Elem = T;
+    type Sum = T;
+    const LANES: usize = 1;
+
+    #[inline(always)]
+    fn load(column: &[T], i: usize) -> Self {
+        column[i]
+    }
+    #[inline(always)]
+    fn splat(x: T) -> Self {
+        x
+    }
+    #[inline(always)]
+    fn reduce(self) -> T {
+        self
+    }
+    #[inline(always)]
+    fn to_sum(x: T) -> T {
+        x
+    }
+}
+
+/// Two vectors in lockstep: every operation is issued for both halves back to back, so two
+/// independent dependency chains overlap (the pair loop is latency-bound otherwise).
+#[derive(Clone, Copy)]
+pub(super) struct Two<P>(P, P);
+
+macro_rules! two_binop {
+    ($tr:ident, $method:ident) => {
+        impl<P: Arith> $tr for Two<P> {
+            type Output = Self;
+            #[inline(always)]
+            fn $method(self, o: Self) -> Self {
+                Two(self.0.$method(o.0), self.1.$method(o.1))
+            }
+        }
+    };
+}
+two_binop!(Add, add);
+two_binop!(Sub, sub);
+two_binop!(Mul, mul);
+
+impl<P: Arith> Neg for Two<P> {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        Two(-self.0, -self.1)
+    }
+}
+
+impl<P: Arith> Arith for Two<P> {
+    #[inline(always)]
+    fn cst(x: f64) -> Self {
+        Two(P::cst(x), P::cst(x))
+    }
+    #[inline(always)]
+    fn exp(self) -> Self {
+        let (a, b) = P::exp2(self.0, self.1);
+        Two(a, b)
+    }
+    #[inline(always)]
+    fn recip(self) -> Self {
+        Two(self.0.recip(), self.1.recip())
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        Two(self.0.abs(), self.1.abs())
+    }
+    #[inline(always)]
+    fn signum(self) -> Self {
+        Two(self.0.signum(), self.1.signum())
+    }
+    #[inline(always)]
+    fn mul_add(self, b: Self, c: Self) -> Self {
+        Two(self.0.mul_add(b.0, c.0), self.1.mul_add(b.1, c.1))
+    }
+}
+
+impl<P: Pack> Pack for Two<P> {
+    type Elem = P::Elem;
+    type Sum = P::Sum;
+    const LANES: usize = 2 * P::LANES;
+
+    #[inline(always)]
+    fn load(column: &[P::Elem], i: usize) -> Self {
+        Two(P::load(column, i), P::load(column, i + P::LANES))
+    }
+    #[inline(always)]
+    fn load_split(column: &[P::Elem], i: usize, rest: usize) -> Self {
+        Two(P::load(column, i), P::load(column, rest))
+    }
+    #[inline(always)]
+    fn splat(x: P::Elem) -> Self {
+        Two(P::splat(x), P::splat(x))
+    }
+    #[inline(always)]
+    fn reduce(self) -> P::Sum {
+        self.0.reduce() + self.1.reduce()
+    }
+    #[inline(always)]
+    fn to_sum(x: P::Elem) -> P::Sum {
+        P::to_sum(x)
+    }
+}
