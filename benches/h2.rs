@@ -16,9 +16,9 @@ use std::hint::black_box;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use autodiff::{Dual, Function, Scalar, Tape, Var, gradient, hvp, value};
+use autodiff::{Dual, Tape, gradient, hvp, value};
 use criterion::Criterion;
-use elastica::energy::h2::{Discretization, H2Coefficients, H2Metric, Kernel};
+use elastica::energy::h2::{Discretization, H2Coefficients, H2Metric, Kernel, StackedPath};
 use elastica::mesh::generators::{Axis, bend, icosphere};
 use elastica::mesh::remesh::decimate;
 use elastica::mesh::{Mesh, read_mesh};
@@ -31,30 +31,10 @@ const BODY_FACES: usize = 13_776;
 
 const KERNELS: [Kernel; 2] = [Kernel::Fused, Kernel::Tape];
 
-/// The path energy of `n_frames` frames stacked in one vector.
-struct PathEnergy {
-    metric: H2Metric,
-    n_frames: usize,
-}
-
-impl Function for PathEnergy {
-    fn dim(&self) -> usize {
-        self.n_frames * self.metric.index().n_vertices() * 3
-    }
-
-    fn eval<'t, T: Scalar>(&self, x: Var<'t, T>) -> Var<'t, T> {
-        let n = self.metric.index().n_vertices();
-        let frames: Vec<Var<'t, T>> = (0..self.n_frames)
-            .map(|s| x.rows(3 * n * s, 3 * n).reshape(n, 3))
-            .collect();
-        self.metric.path_energy(&frames)
-    }
-}
-
 struct Case {
     name: String,
     /// The energy with each kernel, in the order of [`KERNELS`].
-    f: [PathEnergy; 2],
+    f: [StackedPath; 2],
     x: Vec<f64>,
 }
 
@@ -63,9 +43,10 @@ fn case(name: &str, faces: &[[u32; 3]], frames: &[Vec<f64>], mode: Discretizatio
     let metric = H2Metric::new(faces, n, THESIS, mode).expect("valid metric");
     Case {
         name: format!("{name}/{mode}/N={}", frames.len()),
-        f: KERNELS.map(|kernel| PathEnergy {
+        f: KERNELS.map(|kernel| StackedPath {
             metric: metric.clone().with_kernel(kernel),
             n_frames: frames.len(),
+            term: None,
         }),
         x: frames.concat(),
     }
@@ -77,17 +58,15 @@ fn bent_path(mesh: &Mesh, n: usize) -> Vec<Vec<f64>> {
         .collect()
 }
 
+/// Poses 0–9 of the full-resolution Anny grid, when the shared data is beside the repository.
 fn anny_poses() -> Option<Vec<Mesh>> {
     let anny = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/anny/grid_full");
-    let poses: Vec<Mesh> = (0..10)
-        .map_while(|p| read_mesh(anny.join(format!("s00_p{p:02}.ply"))).ok())
-        .collect();
-    if poses.len() == 10 {
-        Some(poses)
-    } else {
+    let pose = |p: usize| read_mesh(anny.join(format!("s00_p{p:02}.ply"))).ok();
+    let poses: Option<Vec<Mesh>> = (0..10).map(pose).collect();
+    if poses.is_none() {
         eprintln!("note: {} not found, Anny cases skipped", anny.display());
-        None
     }
+    poses
 }
 
 /// The 6890-vertex body path (10 frames): the first pose decimated, each decimated vertex moved
@@ -224,7 +203,7 @@ fn cases() -> Vec<Case> {
 
 /// Evaluates value, value + gradient and HVP of one energy, reusing tapes.
 struct Runner<'a> {
-    f: &'a PathEnergy,
+    f: &'a StackedPath,
     x: &'a [f64],
     tape: Tape<f64>,
     dual: Tape<Dual<f64>>,
@@ -234,7 +213,7 @@ struct Runner<'a> {
 }
 
 impl<'a> Runner<'a> {
-    fn new(f: &'a PathEnergy, x: &'a [f64]) -> Self {
+    fn new(f: &'a StackedPath, x: &'a [f64]) -> Self {
         let n = x.len();
         let direction = (0..n)
             .map(|i| ((i * 7919) % 1000) as f64 / 1000.0 - 0.5)

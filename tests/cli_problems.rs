@@ -96,6 +96,15 @@ impl Fixture {
         self.s(name)
     }
 
+    /// Runs `args` quietly with `--json`, writing to the folder `out` of the fixture with its
+    /// configuration file `config`; the run must succeed. Its `--json` line and the folder.
+    fn run(&self, args: &[&str], out: &str, config: &str) -> (Value, PathBuf) {
+        let (dir, config) = (self.s(out), self.s(config));
+        let mut all = args.to_vec();
+        all.extend(["--out", &dir, "--config", &config, "--quiet", "--json"]);
+        (run_json(&all), self.path(out))
+    }
+
     /// A sphere and a bent copy (one connectivity).
     fn pair(&self) -> (String, String) {
         let a = icosphere(1, 1.0);
@@ -173,15 +182,12 @@ fn config_defaults_round_trip_and_bad_keys_are_named() {
     let (a, b) = f.pair();
     std::fs::write(f.path("typo.toml"), "[geodesic]\nfram = [3, 5]\n").unwrap();
     let out_dir = f.s("out");
-    let message = run_error(&[
-        "geodesic",
-        &a,
-        &b,
-        "--out",
-        &out_dir,
-        "--config",
-        &f.s("typo.toml"),
-    ]);
+    let geodesic_error = |options: &[&str]| {
+        let mut args = vec!["geodesic", &a, &b, "--out", &out_dir];
+        args.extend(options);
+        run_error(&args)
+    };
+    let message = geodesic_error(&["--config", &f.s("typo.toml")]);
     assert!(
         message.contains("typo.toml") && message.contains("fram"),
         "{message}"
@@ -189,31 +195,15 @@ fn config_defaults_round_trip_and_bad_keys_are_named() {
     assert!(message.contains("line 2"), "{message}");
 
     std::fs::write(f.path("range.toml"), "[geodesic]\nframes = [5, 3]\n").unwrap();
-    let message = run_error(&[
-        "geodesic",
-        &a,
-        &b,
-        "--out",
-        &out_dir,
-        "--config",
-        &f.s("range.toml"),
-    ]);
+    let message = geodesic_error(&["--config", &f.s("range.toml")]);
     assert!(
         message.contains("range.toml") && message.contains("geodesic.frames"),
         "{message}"
     );
 
-    let message = run_error(&[
-        "geodesic",
-        &a,
-        &b,
-        "--out",
-        &out_dir,
-        "--coeffs",
-        "1,1,-5,1,1,1",
-    ]);
+    let message = geodesic_error(&["--coeffs", "1,1,-5,1,1,1"]);
     assert!(message.contains("h2.b1"), "{message}");
-    let message = run_error(&["geodesic", &a, &b, "--out", &out_dir, "--solver", "newton"]);
+    let message = geodesic_error(&["--solver", "newton"]);
     assert!(
         message.contains("solver") && message.contains("newton"),
         "{message}"
@@ -224,18 +214,7 @@ fn config_defaults_round_trip_and_bad_keys_are_named() {
 fn geodesic_writes_frames_report_and_pictures() {
     let f = Fixture::new();
     let (a, b) = f.pair();
-    let out = f.path("geo");
-    let json = run_json(&[
-        "geodesic",
-        &a,
-        &b,
-        "--out",
-        &f.s("geo"),
-        "--config",
-        &f.s("fast.toml"),
-        "--quiet",
-        "--json",
-    ]);
+    let (json, out) = f.run(&["geodesic", &a, &b], "geo", "fast.toml");
     assert_run_files(&out, &out, 5, 42);
     let r = report(&out);
     assert_eq!(r["stages"].as_array().unwrap().len(), 2);
@@ -277,18 +256,7 @@ fn match_reaches_a_remeshed_target() {
     let source = icosphere(1, 1.0);
     let target = relabel(&subdivide_midpoint(&bend(&source, Axis::X, 0.6)).mesh, 5).mesh;
     let (s, t) = (f.mesh("s.ply", &source), f.mesh("t.obj", &target));
-    let out = f.path("match");
-    let json = run_json(&[
-        "match",
-        &s,
-        &t,
-        "--out",
-        &f.s("match"),
-        "--config",
-        &f.s("fast.toml"),
-        "--quiet",
-        "--json",
-    ]);
+    let (json, out) = f.run(&["match", &s, &t], "match", "fast.toml");
     assert_run_files(&out, &out, 3, source.n_vertices());
     let fidelity = &json["totals"]["fidelity"];
     let relative = fidelity["relative"].as_f64().unwrap();
@@ -315,21 +283,8 @@ fn shoot_with_a_velocity_file_and_towards_a_mesh() {
         faces: sphere.faces.clone(),
     };
     let velocity = f.mesh("velocity.ply", &stretch);
-    let out = f.path("shot");
-    let json = run_json(&[
-        "shoot",
-        &a,
-        "--velocity",
-        &velocity,
-        "--steps",
-        "4",
-        "--out",
-        &f.s("shot"),
-        "--config",
-        &f.s("fast.toml"),
-        "--quiet",
-        "--json",
-    ]);
+    let args = ["shoot", &a, "--velocity", &velocity, "--steps", "4"];
+    let (json, out) = f.run(&args, "shot", "fast.toml");
     assert_run_files(&out, &out, 5, 42);
     assert!(report(&out)["worst_relative_residual"].as_f64().unwrap() < 1e-6);
     assert_eq!(json["totals"]["stages"], 3);
@@ -340,19 +295,7 @@ fn shoot_with_a_velocity_file_and_towards_a_mesh() {
         "the stretch did not lengthen the sphere (top at {top})"
     );
 
-    let out = f.path("towards");
-    run_json(&[
-        "shoot",
-        &a,
-        "--towards",
-        &b,
-        "--out",
-        &f.s("towards"),
-        "--config",
-        &f.s("fast.toml"),
-        "--quiet",
-        "--json",
-    ]);
+    let (_, out) = f.run(&["shoot", &a, "--towards", &b], "towards", "fast.toml");
     assert_run_files(&out, &out, 4, 42);
     assert!(out.join("geodesic/frame_004.ply").exists());
 }
@@ -363,18 +306,7 @@ fn mean_registered_and_unregistered() {
     let sphere = icosphere(1, 1.0);
     let p = f.mesh("p.ply", &bend(&sphere, Axis::X, 0.5));
     let q = f.mesh("q.ply", &bend(&sphere, Axis::X, -0.5));
-    let out = f.path("mean");
-    run_json(&[
-        "mean",
-        &p,
-        &q,
-        "--out",
-        &f.s("mean"),
-        "--config",
-        &f.s("fast.toml"),
-        "--quiet",
-        "--json",
-    ]);
+    let (_, out) = f.run(&["mean", &p, &q], "mean", "fast.toml");
     assert_run_files(&out, &out.join("path_0"), 3, 42);
     assert!(out.join("path_1/frame_002.ply").exists());
     assert_eq!(read_mesh(out.join("mean.ply")).unwrap().n_vertices(), 42);
@@ -382,20 +314,9 @@ fn mean_registered_and_unregistered() {
 
     let remeshed = relabel(&subdivide_midpoint(&bend(&sphere, Axis::X, -0.5)).mesh, 2).mesh;
     let r = f.mesh("r.ply", &remeshed);
-    let out = f.path("unregistered");
-    let json = run_json(&[
-        "mean",
-        &p,
-        &r,
-        "--template",
-        &f.s("p.ply"),
-        "--out",
-        &f.s("unregistered"),
-        "--config",
-        &f.s("fast.toml"),
-        "--quiet",
-        "--json",
-    ]);
+    let template = f.s("p.ply");
+    let args = ["mean", &p, &r, "--template", &template];
+    let (json, out) = f.run(&args, "unregistered", "fast.toml");
     assert_eq!(report(&out)["registered"], false);
     assert!(json["totals"]["fidelity"]["relative"].as_f64().unwrap() < 1.0);
     assert_eq!(read_mesh(out.join("mean.ply")).unwrap().n_vertices(), 42);
@@ -410,19 +331,8 @@ fn resume_continues_an_interrupted_geodesic() {
         "[geodesic]\nframes = [3, 4, 6]\n[output]\nrender = false\ncheckpoint_every = 1\n",
     )
     .unwrap();
-    let dir = f.path("run");
+    let (_, dir) = f.run(&["geodesic", &a, &b], "run", "three.toml");
     let d = f.s("run");
-    run_json(&[
-        "geodesic",
-        &a,
-        &b,
-        "--out",
-        &d,
-        "--config",
-        &f.s("three.toml"),
-        "--quiet",
-        "--json",
-    ]);
     let complete = report(&dir);
     assert!(!dir.join("checkpoint.json").exists());
 
@@ -503,18 +413,7 @@ fn default_body_geodesic_on_anny_poses_is_smooth() {
     .unwrap();
     let (a, b) = (grid.join("s00_p01.ply"), grid.join("s00_p07.ply"));
     let (sa, sb) = (a.display().to_string(), b.display().to_string());
-    let out = f.path("anny");
-    let json = run_json(&[
-        "geodesic",
-        &sa,
-        &sb,
-        "--out",
-        &f.s("anny"),
-        "--config",
-        &f.s("anny.toml"),
-        "--quiet",
-        "--json",
-    ]);
+    let (json, out) = f.run(&["geodesic", &sa, &sb], "anny", "anny.toml");
     let (start, end) = (read_mesh(&a).unwrap(), read_mesh(&b).unwrap());
     let config = Config::default();
     let linear: Vec<Vec<f64>> = (0..4)

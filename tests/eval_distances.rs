@@ -10,6 +10,8 @@ use elastica::mesh::vec3::{self, Vec3};
 use elastica::{Defect, Error};
 use rand::{Rng, SeedableRng, rngs::StdRng};
 
+mod common;
+
 fn random_point(rng: &mut StdRng, half_width: f64) -> Vec3 {
     [0; 3].map(|_| rng.random_range(-half_width..half_width))
 }
@@ -321,29 +323,10 @@ fn distances_vanish_for_identical_meshes() {
     }
 }
 
-/// The rotation by `angle` about the unit `axis` (Rodrigues), then a translation.
+/// The rotation by `angle` about the unit `axis`, then a translation.
 fn rigid_motion(axis: Vec3, angle: f64, translation: Vec3) -> RigidMotion {
-    let (s, c) = angle.sin_cos();
-    let [x, y, z] = axis;
-    let rotation = [
-        [
-            c + x * x * (1.0 - c),
-            x * y * (1.0 - c) - z * s,
-            x * z * (1.0 - c) + y * s,
-        ],
-        [
-            y * x * (1.0 - c) + z * s,
-            c + y * y * (1.0 - c),
-            y * z * (1.0 - c) - x * s,
-        ],
-        [
-            z * x * (1.0 - c) - y * s,
-            z * y * (1.0 - c) + x * s,
-            c + z * z * (1.0 - c),
-        ],
-    ];
     RigidMotion {
-        rotation,
+        rotation: common::rotation(axis, angle),
         translation,
     }
 }

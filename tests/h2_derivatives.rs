@@ -4,7 +4,7 @@
 
 use autodiff::check::{CheckOptions, check};
 use autodiff::{Function, Scalar, Var};
-use elastica::energy::h2::{Discretization, H2Coefficients, H2Metric, H2Terms};
+use elastica::energy::h2::{Discretization, H2Coefficients, H2Metric, H2Terms, StackedPath};
 use elastica::mesh::Mesh;
 use elastica::mesh::generators::{Axis, bend, icosphere};
 use rand::rngs::StdRng;
@@ -29,30 +29,6 @@ fn path(level: u32, seed: u64) -> (Mesh, Vec<f64>) {
         }
     }
     (sphere, x)
-}
-
-/// The path energy of the frames stacked in `x`, or one of its terms.
-struct PathEnergy {
-    metric: H2Metric,
-    n_frames: usize,
-    term: Option<usize>,
-}
-
-impl Function for PathEnergy {
-    fn dim(&self) -> usize {
-        self.n_frames * self.metric.index().n_vertices() * 3
-    }
-
-    fn eval<'t, T: Scalar>(&self, x: Var<'t, T>) -> Var<'t, T> {
-        let n = self.metric.index().n_vertices();
-        let frames: Vec<Var<'t, T>> = (0..self.n_frames)
-            .map(|s| x.rows(3 * n * s, 3 * n).reshape(n, 3))
-            .collect();
-        match self.term {
-            None => self.metric.path_energy(&frames),
-            Some(t) => self.metric.path_terms(&frames).into_array()[t],
-        }
-    }
 }
 
 /// `G_q(h, k)` (or one term) with `x = [q, h, k]`.
@@ -91,7 +67,7 @@ fn path_energy_and_each_term_on_a_level_1_sphere() {
     let (sphere, x) = path(1, 11);
     for mode in MODES {
         for (term, name) in terms_and_total() {
-            let f = PathEnergy {
+            let f = StackedPath {
                 metric: metric(&sphere, ALL_ON, mode),
                 n_frames: 3,
                 term,
@@ -108,7 +84,7 @@ fn path_energy_on_a_level_2_sphere_with_the_thesis_coefficients() {
     let thesis = H2Coefficients::new(1.0, 1000.0, 100.0, 1.0, 1.0, 1.0);
     let (sphere, x) = path(2, 12);
     for mode in MODES {
-        let f = PathEnergy {
+        let f = StackedPath {
             metric: metric(&sphere, thesis, mode),
             n_frames: 3,
             term: None,

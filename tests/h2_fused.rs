@@ -7,7 +7,9 @@ use std::path::PathBuf;
 
 use autodiff::check::{CheckOptions, check};
 use autodiff::{Dual, Function, Scalar, Tape, Var};
-use elastica::energy::h2::{Discretization, H2Coefficients, H2Metric, H2Terms, Kernel};
+use elastica::energy::h2::{
+    Discretization, H2Coefficients, H2Metric, H2Terms, Kernel, StackedPath,
+};
 use elastica::mesh::generators::{Axis, bend, icosphere, twist};
 use elastica::mesh::{Mesh, read_mesh};
 use rand::rngs::StdRng;
@@ -50,17 +52,15 @@ fn random_path(mesh: &Mesh, n_frames: usize, amplitude: f64, seed: u64) -> Vec<V
         .collect()
 }
 
+/// Poses 0–2 of the shared Anny grid, when the shared data is beside the repository.
 fn anny_grid() -> Option<Vec<Mesh>> {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/anny/grid");
-    let meshes: Vec<Mesh> = (0..3)
-        .map_while(|p| read_mesh(dir.join(format!("s00_p{p:02}.ply"))).ok())
-        .collect();
-    if meshes.len() == 3 {
-        Some(meshes)
-    } else {
+    let pose = |p: usize| read_mesh(dir.join(format!("s00_p{p:02}.ply"))).ok();
+    let meshes: Option<Vec<Mesh>> = (0..3).map(pose).collect();
+    if meshes.is_none() {
         eprintln!("note: {} is absent, Anny cases skipped", dir.display());
-        None
     }
+    meshes
 }
 
 /// Energy, terms and gradient (all frames, stacked) of a path, in one reverse pass.
@@ -257,30 +257,6 @@ fn squared_norm_matches_the_composed_inner_product() {
     }
 }
 
-/// The fused path energy (or one of its terms) of the frames stacked in `x`.
-struct PathEnergy {
-    metric: H2Metric,
-    n_frames: usize,
-    term: Option<usize>,
-}
-
-impl Function for PathEnergy {
-    fn dim(&self) -> usize {
-        self.n_frames * self.metric.index().n_vertices() * 3
-    }
-
-    fn eval<'t, T: Scalar>(&self, x: Var<'t, T>) -> Var<'t, T> {
-        let n = self.metric.index().n_vertices();
-        let frames: Vec<Var<'t, T>> = (0..self.n_frames)
-            .map(|s| x.rows(3 * n * s, 3 * n).reshape(n, 3))
-            .collect();
-        match self.term {
-            None => self.metric.path_energy(&frames),
-            Some(t) => self.metric.path_terms(&frames).into_array()[t],
-        }
-    }
-}
-
 /// `‖h‖²_q` (fused) with `x = [q, h]`.
 struct SquaredNorm {
     metric: H2Metric,
@@ -305,7 +281,7 @@ fn fused_gradients_and_hessian_vector_products_pass_the_checker() {
     let x = frames.concat();
     for mode in MODES {
         for term in (0..6).map(Some).chain([None]) {
-            let f = PathEnergy {
+            let f = StackedPath {
                 metric: metric(&sphere, ALL_ON, mode, Kernel::Fused),
                 n_frames: 3,
                 term,
@@ -313,7 +289,7 @@ fn fused_gradients_and_hessian_vector_products_pass_the_checker() {
             check(&f, &x, &CheckOptions::default())
                 .assert_below(1e-6, &format!("fused {mode} path, term {term:?}"));
         }
-        let f = PathEnergy {
+        let f = StackedPath {
             metric: metric(&sphere, THESIS, mode, Kernel::Fused),
             n_frames: 3,
             term: None,

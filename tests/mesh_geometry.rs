@@ -11,6 +11,8 @@ use elastica::mesh::generators::{
 };
 use elastica::mesh::vec3::{cross, dot, norm, sub};
 
+mod common;
+
 /// `Σ_f q_i · (q_j × q_k) / 6`: the enclosed volume, positive when oriented outward.
 fn signed_volume(mesh: &Mesh) -> f64 {
     (0..mesh.n_faces())
@@ -19,29 +21,6 @@ fn signed_volume(mesh: &Mesh) -> f64 {
             dot(a, cross(b, c)) / 6.0
         })
         .sum()
-}
-
-/// Rotation by `angle` about the unit `axis` (Rodrigues).
-fn rotation(axis: [f64; 3], angle: f64) -> [[f64; 3]; 3] {
-    let (s, c) = angle.sin_cos();
-    let [x, y, z] = axis;
-    [
-        [
-            c + x * x * (1.0 - c),
-            x * y * (1.0 - c) - z * s,
-            x * z * (1.0 - c) + y * s,
-        ],
-        [
-            y * x * (1.0 - c) + z * s,
-            c + y * y * (1.0 - c),
-            y * z * (1.0 - c) - x * s,
-        ],
-        [
-            z * x * (1.0 - c) - y * s,
-            z * y * (1.0 - c) + x * s,
-            c + z * z * (1.0 - c),
-        ],
-    ]
 }
 
 fn angle_between(a: [f64; 3], b: [f64; 3]) -> f64 {
@@ -212,7 +191,7 @@ fn relabelling_permutes_and_keeps_orientation() {
 fn kabsch_recovers_a_rigid_motion() {
     let source = bend(&twist(&icosphere(1, 1.0), Axis::Z, 0.9), Axis::X, 0.6).vertices;
     let motion = RigidMotion {
-        rotation: rotation([2.0 / 3.0, -1.0 / 3.0, 2.0 / 3.0], 2.1),
+        rotation: common::rotation([2.0 / 3.0, -1.0 / 3.0, 2.0 / 3.0], 2.1),
         translation: [0.3, -1.2, 4.0],
     };
     let target: Vec<_> = source.iter().map(|&p| motion.apply(p)).collect();

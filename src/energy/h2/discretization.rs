@@ -23,7 +23,7 @@ pub enum Discretization {
 }
 
 impl Discretization {
-    pub(super) fn scheme(self) -> Scheme {
+    pub(super) const fn scheme(self) -> Scheme {
         match self {
             Discretization::Standard => Scheme {
                 tau_counts_frames: false,

@@ -4,46 +4,46 @@
 
 use crate::mesh::geometry::FaceIndex;
 
-/// For every vertex `v`, the slots `3f + c` of the faces `f` whose corner `c` is `v`, ordered
-/// by corner, then face — the order in which the tape's `scatter_add_rows` over the stacked
-/// corner arrays adds them, so both sum in the same order.
+/// For every vertex `v` and corner `c`, the faces whose corner `c` is `v`, in face order;
+/// gathered corner after corner, this is the order in which the tape's `scatter_add_rows` over
+/// the stacked corner arrays adds them, so both sum in the same order.
 #[derive(Clone, Debug)]
 pub(super) struct Incidence {
-    /// `slots[offsets[v]..offsets[v + 1]]` belong to vertex `v`.
+    /// `faces[offsets[3v + c]..offsets[3v + c + 1]]` have corner `c` at vertex `v`.
     offsets: Vec<usize>,
-    slots: Vec<u32>,
+    faces: Vec<u32>,
 }
 
 impl Incidence {
     pub fn new(index: &FaceIndex) -> Self {
         let n = index.n_vertices();
         let corners = [0, 1, 2].map(|c| index.corner(c));
-        let mut offsets = vec![0usize; n + 1];
-        for corner in &corners {
+        let mut offsets = vec![0usize; 3 * n + 1];
+        for (c, corner) in corners.iter().enumerate() {
             for &v in corner.iter() {
-                offsets[v as usize + 1] += 1;
+                offsets[3 * v as usize + c + 1] += 1;
             }
         }
-        for v in 0..n {
-            offsets[v + 1] += offsets[v];
+        for s in 0..3 * n {
+            offsets[s + 1] += offsets[s];
         }
         let mut next = offsets.clone();
-        let mut slots = vec![0u32; offsets[n]];
+        let mut faces = vec![0u32; offsets[3 * n]];
         for (c, corner) in corners.iter().enumerate() {
             for (f, &v) in corner.iter().enumerate() {
-                let v = v as usize;
-                slots[next[v]] = u32::try_from(3 * f + c).expect("fewer than 2³² face corners");
-                next[v] += 1;
+                let slot = &mut next[3 * v as usize + c];
+                faces[*slot] = u32::try_from(f).expect("fewer than 2³² faces");
+                *slot += 1;
             }
         }
-        Incidence { offsets, slots }
+        Incidence { offsets, faces }
     }
 
-    /// The `(face, corner)` pairs of vertex `v`, in order.
+    /// The faces whose corner `c` is vertex `v`, in order.
     #[inline(always)]
-    pub fn of(&self, v: usize) -> impl Iterator<Item = (usize, usize)> + '_ {
-        self.slots[self.offsets[v]..self.offsets[v + 1]]
+    pub fn at(&self, v: usize, c: usize) -> impl Iterator<Item = usize> + '_ {
+        self.faces[self.offsets[3 * v + c]..self.offsets[3 * v + c + 1]]
             .iter()
-            .map(|&s| (s as usize / 3, s as usize % 3))
+            .map(|&f| f as usize)
     }
 }

@@ -46,7 +46,7 @@ fn cross<T: Scalar>(a: V3<T>, b: V3<T>) -> V3<T> {
 }
 
 #[inline(always)]
-fn neg<T: Scalar>(a: V3<T>) -> V3<T> {
+pub(super) fn neg<T: Scalar>(a: V3<T>) -> V3<T> {
     [-a[0], -a[1], -a[2]]
 }
 
@@ -58,9 +58,19 @@ fn axpy<T: Scalar>(y: &mut V3<T>, c: T, a: V3<T>) {
     }
 }
 
+/// `a·u + b·v`.
+#[inline(always)]
+fn comb<T: Scalar>(a: T, u: V3<T>, b: T, v: V3<T>) -> V3<T> {
+    [
+        a * u[0] + b * v[0],
+        a * u[1] + b * v[1],
+        a * u[2] + b * v[2],
+    ]
+}
+
 /// `y += a`.
 #[inline(always)]
-fn acc<T: Scalar>(y: &mut V3<T>, a: V3<T>) {
+pub(super) fn acc<T: Scalar>(y: &mut V3<T>, a: V3<T>) {
     for (y, a) in y.iter_mut().zip(a) {
         *y += a;
     }
@@ -72,42 +82,47 @@ pub(super) fn edges<T: Scalar>([pi, pj, pk]: [V3<T>; 3]) -> Edges<T> {
     [sub(pj, pi), sub(pk, pi), sub(pk, pj)]
 }
 
-/// The adjoints of the corners `[p_i, p_j, p_k]` from those of the edges:
-/// `p̄_j = ē1 − ē3`, `p̄_k = ē2 + ē3`, `p̄_i = −(ē1 + ē2) = −(p̄_j + p̄_k)`.
+/// The adjoints of the corners `p_j`, `p_k` from those of the edges: `p̄_j = ē1 − ē3`,
+/// `p̄_k = ē2 + ē3`; the third is `p̄_i = −(ē1 + ē2) = −(p̄_j + p̄_k)`.
 #[inline(always)]
-pub(super) fn corner_adjoints<T: Scalar>([e1, e2, e3]: Edges<T>) -> [V3<T>; 3] {
-    let (j, k) = (sub(e1, e3), add(e2, e3));
-    [neg(add(j, k)), j, k]
+pub(super) fn corner_pair<T: Scalar>([e1, e2, e3]: Edges<T>) -> [V3<T>; 2] {
+    [sub(e1, e3), add(e2, e3)]
 }
 
-/// The base point's edges of one face with its area-normal `N = ½ e1×e2`, `|N|` and `1/|N|`,
-/// shared by every term (`√det g = |e1×e2| = 2|N|`).
+/// The base point's edges of one face with `c = e1×e2`, `r = |c|` and `1/r`, shared by every
+/// term: `r = √det g` (Lagrange's identity `|e1×e2|² = det αᵀα`) is twice the face area.
 pub(super) struct Base<T> {
     pub e: Edges<T>,
-    normal: V3<T>,
-    area: T,
-    inv_area: T,
+    c: V3<T>,
+    r: T,
+    ir: T,
 }
 
 impl<T: Scalar> Base<T> {
     #[inline(always)]
     pub fn new(e: Edges<T>) -> Self {
-        let normal = scale(cross(e[0], e[1]), T::cst(0.5));
-        let area = dot(normal, normal).sqrt();
+        let c = cross(e[0], e[1]);
+        let r = dot(c, c).sqrt();
         Base {
             e,
-            normal,
-            area,
-            inv_area: area.recip(),
+            c,
+            r,
+            ir: r.recip(),
         }
     }
 
-    /// Adds `ā ∂|N|/∂(e1, e2)`: `N̄ = ā N/|N|`, `ē1 += ½ e2×N̄`, `ē2 += ½ N̄×e1`.
+    /// The face area `|N| = r/2`.
     #[inline(always)]
-    fn area_adjoint(&self, abar: T, eb: &mut Edges<T>) {
-        let nb = scale(self.normal, T::cst(0.5) * abar * self.inv_area);
-        acc(&mut eb[0], cross(self.e[1], nb));
-        acc(&mut eb[1], cross(nb, self.e[0]));
+    fn area(&self) -> T {
+        self.r * T::cst(0.5)
+    }
+
+    /// Adds `r̄ ∂r/∂(e1, e2)`: `c̄ = r̄ c/r`, `ē1 += e2×c̄`, `ē2 += c̄×e1`.
+    #[inline(always)]
+    fn r_adjoint(&self, rbar: T, eb: &mut Edges<T>) {
+        let cb = scale(self.c, rbar * self.ir);
+        acc(&mut eb[0], cross(self.e[1], cb));
+        acc(&mut eb[1], cross(cb, self.e[0]));
     }
 }
 
@@ -121,11 +136,11 @@ impl<T: Scalar> Base<T> {
 /// [a1, b1, c1, d1] = [tr S² √det g,  t² √det g,  |δN|² √det g,  2 w² / √det g]
 /// ```
 ///
-/// `√det g` is taken as `2|N|` from the area-normal ([`Base`]; Lagrange's identity
-/// `|e1×e2|² = det αᵀα`, without the cancellation of `g00 g11 − g01²`). The bracketed parts
-/// are added with `one_sided` (the published inner product's `g(q + h) − g(q)` and
-/// `N(q + h) − N(q)`). With `ê = e + x` when `one_sided` (else `e`):
-/// `δg00 = (e1 + ê1)·x1`, `δg11 = (e2 + ê2)·x2`, `δg01 = ê1·x2 + e2·x1`, `δN = ½(ê1×x2 + x1×e2)`.
+/// `√det g` is taken as `|e1×e2|` ([`Base`], without the cancellation of `g00 g11 − g01²`).
+/// The bracketed parts are added with `one_sided` (the published inner product's
+/// `g(q + h) − g(q)` and `N(q + h) − N(q)`). With `ê = e + x` when `one_sided` (else `e`):
+/// `δg00 = (e1 + ê1)·x1`, `δg11 = (e2 + ê2)·x2`, `δg01 = ê1·x2 + e2·x1`, `δN = ½(ê1×x2 + x1×e2)`;
+/// `n = 2δN` is kept, so that no product by ½ is formed per face.
 struct FirstOrder<T> {
     e1: V3<T>,
     e2: V3<T>,
@@ -134,20 +149,22 @@ struct FirstOrder<T> {
     /// `ê1`, `ê2`.
     h1: V3<T>,
     h2: V3<T>,
+    /// `ê = e + x` (else `ê = e`).
+    one_sided: bool,
     g00: T,
     g01: T,
     g11: T,
     d00: T,
     d01: T,
     d11: T,
-    /// `√det g = 2|N|`, `1/√det g`, `1/det g`.
+    /// `r = √det g`, `1/r`, `1/det g`.
     r: T,
     ir: T,
     id: T,
-    /// `tr S`, `det δg`, `δN`, `w`.
+    /// `tr S`, `det δg`, `n = 2δN`, `w`.
     t: T,
     det_d: T,
-    dn: V3<T>,
+    n: V3<T>,
     w: T,
 }
 
@@ -161,15 +178,19 @@ impl<T: Scalar> FirstOrder<T> {
             (e1, e2)
         };
         let (g00, g01, g11) = (dot(e1, e1), dot(e1, e2), dot(e2, e2));
-        let r = base.area * T::cst(2.0);
-        let ir = base.inv_area * T::cst(0.5);
+        let (r, ir) = (base.r, base.ir);
         let id = ir * ir;
-        let d00 = dot(add(e1, h1), x1);
-        let d11 = dot(add(e2, h2), x2);
+        let (d00, d11) = if one_sided {
+            (dot(add(e1, h1), x1), dot(add(e2, h2), x2))
+        } else {
+            let (p, q) = (dot(e1, x1), dot(e2, x2));
+            (p + p, q + q)
+        };
         let d01 = dot(h1, x2) + dot(e2, x1);
-        let t = (g11 * d00 - T::cst(2.0) * g01 * d01 + g00 * d11) * id;
+        let p = g01 * d01;
+        let t = (g11 * d00 + g00 * d11 - (p + p)) * id;
         let det_d = d00 * d11 - d01 * d01;
-        let dn = scale(add(cross(h1, x2), cross(x1, e2)), T::cst(0.5));
+        let n = add(cross(h1, x2), cross(x1, e2));
         let w = dot(e2, x1) - dot(e1, x2);
         FirstOrder {
             e1,
@@ -178,6 +199,7 @@ impl<T: Scalar> FirstOrder<T> {
             x2,
             h1,
             h2,
+            one_sided,
             g00,
             g01,
             g11,
@@ -189,7 +211,7 @@ impl<T: Scalar> FirstOrder<T> {
             id,
             t,
             det_d,
-            dn,
+            n,
             w,
         }
     }
@@ -197,11 +219,13 @@ impl<T: Scalar> FirstOrder<T> {
     #[inline(always)]
     fn densities(&self) -> [T; 4] {
         let t2 = self.t * self.t;
+        let q = self.det_d * self.id;
+        let w2 = self.w * self.w * self.ir;
         [
-            (t2 - T::cst(2.0) * self.det_d * self.id) * self.r,
+            (t2 - (q + q)) * self.r,
             t2 * self.r,
-            dot(self.dn, self.dn) * self.r,
-            T::cst(2.0) * self.w * self.w * self.ir,
+            dot(self.n, self.n) * self.r * T::cst(0.25),
+            w2 + w2,
         ]
     }
 
@@ -214,45 +238,73 @@ impl<T: Scalar> FirstOrder<T> {
     /// ∂F/∂det g = (r (½C|δN|² − 3/2 (A+B) t²) + (A det δg − D w²)/r) / det g
     /// ```
     ///
-    /// then through `g00, g01, g11, δg00, δg01, δg11` to the edges.
+    /// then through `g00, g01, g11, δg00, δg01, δg11` to the edges, with the factors 2 folded
+    /// in: for `f_det = 2∂F/∂det g`, `f_nt = 2∂F/∂N_t`, `f_dd = 2∂F/∂det δg`, `f_det g11 + f_nt δg11`
+    /// is `2∂F/∂g00` (what `∂g00/∂e1 = 2e1` multiplies) and `−(f_det g01 + f_nt δg01)` is
+    /// `∂F/∂g01`; likewise for `g11` and the `δg`.
     #[inline(always)]
-    fn adjoint(&self, [a, b, c, d]: [T; 4], eb: &mut Edges<T>, xb: &mut Edges<T>) {
-        let two = T::cst(2.0);
-        let ab = a + b;
-        let f_nt = two * ab * self.t * self.ir;
-        let f_dd = -two * a * self.ir;
-        let f_det = (self.r
-            * (T::cst(0.5) * c * dot(self.dn, self.dn) - T::cst(1.5) * ab * self.t * self.t)
-            + (a * self.det_d - d * self.w * self.w) * self.ir)
+    fn adjoint(&self, k: &FirstOrderWeights<T>, eb: &mut Edges<T>, xb: &mut Edges<T>) {
+        let f_nt = k.nt * self.t * self.ir;
+        let f_dd = k.dd * self.ir;
+        let t2 = self.t * self.t;
+        let f_det = (self.r * (k.n2 * dot(self.n, self.n) - k.t2 * t2)
+            + (k.det_d * self.det_d - k.w2 * self.w * self.w) * self.ir)
             * self.id;
         // ½ ∂F/∂δN and ∂F/∂w
-        let nb = scale(self.dn, c * self.r);
-        let wb = T::cst(4.0) * d * self.w * self.ir;
+        let nb = scale(self.n, k.nb * self.r);
+        let wb = k.wb * self.w * self.ir;
+        // 2∂F/∂g00, 2∂F/∂g11, ∂F/∂g01, and the same for δg
         let g00b = f_det * self.g11 + f_nt * self.d11;
         let g11b = f_det * self.g00 + f_nt * self.d00;
-        let g01b = -two * (f_det * self.g01 + f_nt * self.d01);
+        let g01b = -(f_det * self.g01 + f_nt * self.d01);
         let d00b = f_nt * self.g11 + f_dd * self.d11;
         let d11b = f_nt * self.g00 + f_dd * self.d00;
-        let d01b = -two * (f_nt * self.g01 + f_dd * self.d01);
+        let d01b = -(f_nt * self.g01 + f_dd * self.d01);
         let (e1, e2, x1, x2, h1, h2) = (self.e1, self.e2, self.x1, self.x2, self.h1, self.h2);
-        axpy(&mut eb[0], two * g00b, e1);
-        axpy(&mut eb[0], g01b, e2);
-        axpy(&mut eb[0], two * d00b, x1);
-        axpy(&mut eb[0], d01b - wb, x2);
-        acc(&mut eb[0], cross(x2, nb));
-        axpy(&mut eb[1], two * g11b, e2);
-        axpy(&mut eb[1], g01b, e1);
-        axpy(&mut eb[1], two * d11b, x2);
-        axpy(&mut eb[1], d01b + wb, x1);
-        acc(&mut eb[1], cross(nb, x1));
-        axpy(&mut xb[0], two * d00b, h1);
-        axpy(&mut xb[0], d01b, h2);
-        axpy(&mut xb[0], wb, e2);
-        acc(&mut xb[0], cross(h2, nb));
-        axpy(&mut xb[1], two * d11b, h2);
-        axpy(&mut xb[1], d01b, h1);
-        axpy(&mut xb[1], -wb, e1);
-        acc(&mut xb[1], cross(nb, h1));
+        let e1b = add(comb(g00b, e1, g01b, e2), comb(d00b, x1, d01b - wb, x2));
+        let e2b = add(comb(g11b, e2, g01b, e1), comb(d11b, x2, d01b + wb, x1));
+        acc(&mut eb[0], add(e1b, cross(x2, nb)));
+        acc(&mut eb[1], add(e2b, cross(nb, x1)));
+        let (x1b, x2b) = if self.one_sided {
+            (
+                add(comb(d00b, h1, d01b, h2), scale(e2, wb)),
+                add(comb(d11b, h2, d01b, h1), scale(e1, -wb)),
+            )
+        } else {
+            // ê = e: the terms along e1 and e2 combine
+            (comb(d00b, e1, d01b + wb, e2), comb(d11b, e2, d01b - wb, e1))
+        };
+        acc(&mut xb[0], add(x1b, cross(h2, nb)));
+        acc(&mut xb[1], add(x2b, cross(nb, h1)));
+    }
+}
+
+/// The factors of [`FirstOrder::adjoint`] that depend on the weights `[A, B, C, D]` only,
+/// formed once per pass: `4(A+B)`, `−4A`, `C/4`, `3(A+B)`, `2A`, `2D`, `C/2`, `4D`.
+pub(super) struct FirstOrderWeights<T> {
+    nt: T,
+    dd: T,
+    n2: T,
+    t2: T,
+    det_d: T,
+    w2: T,
+    nb: T,
+    wb: T,
+}
+
+impl<T: Scalar> FirstOrderWeights<T> {
+    pub fn new([a, b, c, d]: [T; 4]) -> Self {
+        let ab = a + b;
+        FirstOrderWeights {
+            nt: T::cst(4.0) * ab,
+            dd: T::cst(-4.0) * a,
+            n2: T::cst(0.25) * c,
+            t2: T::cst(3.0) * ab,
+            det_d: T::cst(2.0) * a,
+            w2: T::cst(2.0) * d,
+            nb: T::cst(0.5) * c,
+            wb: T::cst(4.0) * d,
+        }
     }
 }
 
@@ -268,7 +320,7 @@ pub(super) fn first_order_adjoint<T: Scalar>(
     base: &Base<T>,
     x: &Edges<T>,
     one_sided: bool,
-    weights: [T; 4],
+    weights: &FirstOrderWeights<T>,
     eb: &mut Edges<T>,
     xb: &mut Edges<T>,
 ) {
@@ -282,6 +334,8 @@ struct Heron<T> {
     /// `s, s − a, s − b, s − c`.
     s: [T; 4],
     product: T,
+    /// `√max(P, HERON_CLAMP)`.
+    area: T,
 }
 
 impl<T: Scalar> Heron<T> {
@@ -294,26 +348,19 @@ impl<T: Scalar> Heron<T> {
         ];
         let s = (sides[0] + sides[1] + sides[2]) * T::cst(0.5);
         let s = [s, s - sides[0], s - sides[1], s - sides[2]];
+        let product = s[0] * s[1] * s[2] * s[3];
+        let clamp = T::cst(HERON_CLAMP);
         Heron {
             sides,
             s,
-            product: s[0] * s[1] * s[2] * s[3],
+            product,
+            area: if product < clamp { clamp } else { product }.sqrt(),
         }
     }
 
     #[inline(always)]
     fn clamped(&self) -> bool {
         self.product < T::cst(HERON_CLAMP)
-    }
-
-    #[inline(always)]
-    fn area(&self) -> T {
-        if self.clamped() {
-            T::cst(HERON_CLAMP)
-        } else {
-            self.product
-        }
-        .sqrt()
     }
 
     /// Adds `ā ∂area/∂edges` (zero where clamped): `P̄ = ā/(2√P)`; with `∂s/∂side = ½` and
@@ -324,7 +371,7 @@ impl<T: Scalar> Heron<T> {
         if self.clamped() {
             return;
         }
-        let pb = abar * T::cst(0.5) / self.product.sqrt();
+        let pb = abar * T::cst(0.5) / self.area;
         let [s, u, v, w] = self.s;
         // ∂P/∂s, ∂P/∂u, ∂P/∂v, ∂P/∂w
         let [ps, pu, pv, pw] = [u * v * w, s * v * w, s * u * w, s * u * v];
@@ -351,9 +398,9 @@ pub(super) fn site_area<T: Scalar>(
     site: Option<&Edges<T>>,
 ) -> T {
     match (rule, site) {
-        (VertexAreas::Barycentric, None) => base.area,
-        (VertexAreas::Barycentric, Some(s)) => Base::new(*s).area,
-        (VertexAreas::Reference, s) => Heron::new(s.unwrap_or(&base.e)).area(),
+        (VertexAreas::Barycentric, None) => base.area(),
+        (VertexAreas::Barycentric, Some(s)) => Base::new(*s).area(),
+        (VertexAreas::Reference, s) => Heron::new(s.unwrap_or(&base.e)).area,
     }
 }
 
@@ -368,8 +415,8 @@ pub(super) fn site_area_adjoint<T: Scalar>(
     sb: &mut Edges<T>,
 ) {
     match (rule, site) {
-        (VertexAreas::Barycentric, None) => base.area_adjoint(abar, sb),
-        (VertexAreas::Barycentric, Some(s)) => Base::new(*s).area_adjoint(abar, sb),
+        (VertexAreas::Barycentric, None) => base.r_adjoint(abar * T::cst(0.5), sb),
+        (VertexAreas::Barycentric, Some(s)) => Base::new(*s).r_adjoint(abar * T::cst(0.5), sb),
         (VertexAreas::Reference, s) => {
             let e = s.unwrap_or(&base.e);
             Heron::new(e).adjoint(e, abar, sb)
@@ -387,12 +434,14 @@ pub(super) fn vertex_area_rule(rule: VertexAreas) -> (f64, f64) {
 
 /// Cotangent weights of the edges opposite corners i, j, k, at the base: with squared sides
 /// `l_i = |e3|², l_j = |e2|², l_k = |e1|²`, `w_i = (l_j + l_k − l_i)/den` (cyclically),
-/// `den = 8 |N_f|` (symmetric: `w = ½ cot θ`) or `2 ā_f` with the clamped Heron area
+/// `den = 4 r = 8 |N_f|` (symmetric: `w = ½ cot θ`) or `2 ā_f` with the clamped Heron area
 /// (one-sided: `w = 2 cot θ`).
 struct CotWeights<T> {
     /// `1/den`.
     inv_den: T,
     w: [T; 3],
+    /// The Heron area behind `den` (one-sided), kept for the adjoint; `None` for `den = 4r`.
+    heron: Option<Heron<T>>,
 }
 
 impl<T: Scalar> CotWeights<T> {
@@ -400,9 +449,13 @@ impl<T: Scalar> CotWeights<T> {
     fn new(rule: CotLaplacian, base: &Base<T>) -> Self {
         let e = &base.e;
         let [li, lj, lk] = [dot(e[2], e[2]), dot(e[1], e[1]), dot(e[0], e[0])];
-        let inv_den = match rule {
-            CotLaplacian::Symmetric => base.inv_area * T::cst(0.125),
-            CotLaplacian::OneSided => (Heron::new(e).area() * T::cst(2.0)).recip(),
+        let heron = match rule {
+            CotLaplacian::Symmetric => None,
+            CotLaplacian::OneSided => Some(Heron::new(e)),
+        };
+        let inv_den = match &heron {
+            None => base.ir * T::cst(0.25),
+            Some(h) => (h.area * T::cst(2.0)).recip(),
         };
         CotWeights {
             inv_den,
@@ -411,12 +464,13 @@ impl<T: Scalar> CotWeights<T> {
                 (lk + li - lj) * inv_den,
                 (li + lj - lk) * inv_den,
             ],
+            heron,
         }
     }
 
     /// Adds `Σ_c w̄_c ∂w_c/∂e` into `ē`.
     #[inline(always)]
-    fn adjoint(&self, rule: CotLaplacian, base: &Base<T>, wb: [T; 3], eb: &mut Edges<T>) {
+    fn adjoint(&self, base: &Base<T>, wb: [T; 3], eb: &mut Edges<T>) {
         let e = &base.e;
         let nb = [
             wb[0] * self.inv_den,
@@ -434,9 +488,9 @@ impl<T: Scalar> CotWeights<T> {
         for (edge, l) in [2, 1, 0].into_iter().zip(lb) {
             axpy(&mut eb[edge], two * l, e[edge]);
         }
-        match rule {
-            CotLaplacian::Symmetric => base.area_adjoint(den_bar * T::cst(8.0), eb),
-            CotLaplacian::OneSided => Heron::new(e).adjoint(e, den_bar * T::cst(2.0), eb),
+        match &self.heron {
+            None => base.r_adjoint(den_bar * T::cst(4.0), eb),
+            Some(h) => h.adjoint(e, den_bar * T::cst(2.0), eb),
         }
     }
 }
@@ -495,5 +549,5 @@ pub(super) fn laplacian_adjoint<T: Scalar>(
             [dot(jk, x[2]), dot(ik, x[1]), dot(ij, x[0])]
         }
     };
-    weights.adjoint(rule, base, wb, eb);
+    weights.adjoint(base, wb, eb);
 }

@@ -36,13 +36,13 @@ mod tape;
 
 use std::sync::Arc;
 
-use autodiff::{Scalar, Tape, Var};
+use autodiff::{Function, Scalar, Tape, Var};
 use serde::Serialize;
 
 pub use coefficients::{H2Coefficients, H2Terms};
 pub use discretization::Discretization;
 use discretization::Scheme;
-use op::{Form, H2Op, Plan};
+use op::{Form, Plan};
 
 use crate::error::{Defect, Error, PathPoint};
 use crate::mesh::geometry::FaceIndex;
@@ -113,7 +113,7 @@ impl H2Metric {
         coefficients.validate(discretization)?;
         let scheme = discretization.scheme();
         let on = active(coefficients, scheme);
-        let plan = Arc::new(Plan::new(&index, scheme.vertex_areas, scheme.laplacian, on));
+        let plan = Arc::new(Plan::new(&index, on));
         Ok(H2Metric {
             index,
             coefficients,
@@ -252,15 +252,10 @@ impl H2Metric {
         let tau = if scheme.tau_counts_frames { n } else { n - 1 } as f64;
         let steps = frames.windows(2).map(|pair| (pair[0], pair[1]));
         let sums = match self.kernel {
-            Kernel::Fused => {
-                let form = Form::Step {
-                    areas_at_start: scheme.areas_at_step_start,
-                };
-                steps
-                    .map(|(start, end)| self.fused(form, start, end))
-                    .reduce(|a, b| a + b)
-                    .map_or_else(Parts::default, |sums| self.columns(sums))
-            }
+            Kernel::Fused => steps
+                .map(|(start, end)| self.fused(Form::Step, start, end))
+                .reduce(|a, b| a + b)
+                .map_or_else(Parts::default, |sums| self.columns(sums)),
             Kernel::Tape => steps.fold(Parts::default(), |sums, (start, end)| {
                 let delta = end - start;
                 let midpoint = self.index.geometry(start + delta * 0.5);
@@ -296,7 +291,7 @@ impl H2Metric {
         let scheme = self.discretization.scheme();
         let one_sided = scheme.one_sided_variation;
         let sums = if self.kernel == Kernel::Fused && h.index() == k.index() {
-            self.columns(self.fused(Form::Tangent { one_sided }, q, h))
+            self.columns(self.fused(Form::Tangent, q, h))
         } else {
             let base = self.index.geometry(q);
             tape::form(scheme, self.plan.on(), &base, &base, h, k, one_sided)
@@ -306,11 +301,8 @@ impl H2Metric {
 
     /// The fused op's `1 × 6` unweighted sums for inputs `x`, `y` (see [`Form`]).
     fn fused<'t, T: Scalar>(&self, form: Form, x: Var<'t, T>, y: Var<'t, T>) -> Var<'t, T> {
-        let op = H2Op {
-            plan: self.plan.clone(),
-            form,
-        };
-        x.tape().custom(Arc::new(op), &[x, y])
+        let op = op::op(self.plan.clone(), self.discretization, form);
+        x.tape().custom(op, &[x, y])
     }
 
     /// The evaluated terms of a `1 × 6` row of sums.
@@ -342,6 +334,34 @@ fn active(coefficients: H2Coefficients, scheme: Scheme) -> H2Terms<bool> {
 /// The first frame (paths have at least one).
 fn first<'a, 't, T: Scalar>(frames: &'a [Var<'t, T>]) -> &'a Var<'t, T> {
     frames.first().expect("H2 path: no frames")
+}
+
+/// The path energy of `n_frames` frames stacked in one vector (row-major `n × 3` each, frame
+/// after frame), or only its term `term` (an index into [`H2Terms::NAMES`]), as a [`Function`]
+/// of all the frames: the form in which the gradient and Hessian-vector products of a whole
+/// path are checked and timed.
+#[derive(Clone, Debug)]
+pub struct StackedPath {
+    pub metric: H2Metric,
+    pub n_frames: usize,
+    pub term: Option<usize>,
+}
+
+impl Function for StackedPath {
+    fn dim(&self) -> usize {
+        3 * self.metric.index.n_vertices() * self.n_frames
+    }
+
+    fn eval<'t, T: Scalar>(&self, x: Var<'t, T>) -> Var<'t, T> {
+        let n = self.metric.index.n_vertices();
+        let frames: Vec<Var<'t, T>> = (0..self.n_frames)
+            .map(|s| x.rows(3 * n * s, 3 * n).reshape(n, 3))
+            .collect();
+        match self.term {
+            None => self.metric.path_energy(&frames),
+            Some(t) => self.metric.path_terms(&frames).into_array()[t],
+        }
+    }
 }
 
 /// Value, terms and gradient of a path energy evaluated from plain arrays.

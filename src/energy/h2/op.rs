@@ -5,20 +5,24 @@
 //! `[Σ_v A_v|Δ_v|², Σ_f tr S² √det g, Σ_f (tr S)² √det g, Σ_f |δN|² √det g, Σ_f 2w²/√det g,
 //! Σ_v |(LΔ)_v|²/A_v]` (zero for a term that is off) of the per-face math in [`super::kernel`].
 //!
-//! Passes (all over fixed blocks of faces or vertices, independent of the thread count; block
-//! results are combined in block order, and per-face values reach vertices through the fixed
-//! [`Incidence`] order, never by atomics — so results are bit-identical for any number of
-//! threads):
+//! Passes (sums over fixed blocks of faces or vertices, independent of the thread count and
+//! combined in block order; per-face values reach vertices in the fixed [`Incidence`] order,
+//! never by atomics — so results are bit-identical for any number of threads):
 //! * forward: faces → the four first-order sums, and per face its site area and its three
 //!   Laplacian corner contributions; vertices → `A_v`, `(LΔ)_v` (kept for the backward pass)
 //!   and the a0, a2 sums;
-//! * backward: vertices → `Ā_v`, `(L̄Δ)_v`; faces → the adjoints of the corners of both inputs
-//!   (first-order terms, areas, Laplacian), recomputing the face quantities; vertices → gather
-//!   the corner adjoints, plus the direct a0 part `2 ḡ A_v Δ_v`.
+//! * backward: vertices → `Ā_v`, `(L̄Δ)_v`; faces → the adjoints of two corners (the third is
+//!   minus their sum) of the base, the field and a separate site (first-order terms, areas,
+//!   Laplacian), recomputing the face quantities; vertices → gather them and form `X̄_v`, `Ȳ_v`
+//!   through `∂(base, field)/∂input`, plus the direct a0 part `2 ḡ A_v Δ_v`.
 //!
-//! Nothing is allocated per face; the per-face and per-vertex buffers are allocated once per
-//! pass.
+//! Each op is compiled for one [`Variant`] (discretisation and form as constants), so that its
+//! per-face loops carry no branch on either; this matters most on dual numbers (Hessian-vector
+//! products), whose per-face state is twice as large. Nothing is allocated per face; the
+//! per-face and per-vertex buffers are allocated once per pass, and the last pass adds straight
+//! into the inputs' adjoints.
 
+use std::marker::PhantomData;
 use std::ops::Range;
 use std::sync::Arc;
 
@@ -26,12 +30,14 @@ use autodiff::{CustomOp, Scalar, View};
 use rayon::prelude::*;
 
 use super::coefficients::H2Terms;
+use super::discretization::{Discretization, Scheme};
 use super::incidence::Incidence;
 use super::kernel::{
-    Base, Edges, V3, add, corner_adjoints, dot, edges, first_order, first_order_adjoint, laplacian,
-    laplacian_adjoint, scale, site_area, site_area_adjoint, sub, vertex_area_rule,
+    Base, Edges, FirstOrderWeights, V3, acc, add, corner_pair, dot, edges, first_order,
+    first_order_adjoint, laplacian, laplacian_adjoint, neg, scale, site_area, site_area_adjoint,
+    sub, vertex_area_rule,
 };
-use crate::mesh::geometry::{CotLaplacian, FaceIndex, VertexAreas};
+use crate::mesh::geometry::FaceIndex;
 
 /// Faces per parallel task.
 const FACE_BLOCK: usize = 512;
@@ -44,24 +50,15 @@ pub(super) struct Plan {
     corners: [Arc<[u32]>; 3],
     incidence: Incidence,
     n_vertices: usize,
-    vertex_areas: VertexAreas,
-    laplacian: CotLaplacian,
     on: H2Terms<bool>,
 }
 
 impl Plan {
-    pub fn new(
-        index: &FaceIndex,
-        vertex_areas: VertexAreas,
-        laplacian: CotLaplacian,
-        on: H2Terms<bool>,
-    ) -> Self {
+    pub fn new(index: &FaceIndex, on: H2Terms<bool>) -> Self {
         Plan {
             corners: [0, 1, 2].map(|c| index.corner(c).clone()),
             incidence: Incidence::new(index),
             n_vertices: index.n_vertices(),
-            vertex_areas,
-            laplacian,
             on,
         }
     }
@@ -96,28 +93,51 @@ impl Plan {
 }
 
 /// How the two inputs `X`, `Y` make the base point, the field and the site of the vertex areas.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(super) enum Form {
     /// A step `X = q^s → Y = q^{s+1}` of a path: base `m = X + ½(Y − X)`, field `Δ = Y − X`,
-    /// vertex areas at `X` (`areas_at_start`) or at `m`; exact linearisations at `m`.
-    Step { areas_at_start: bool },
+    /// vertex areas at `X` (scheme's `areas_at_step_start`) or at `m`; exact linearisations
+    /// at `m`.
+    Step,
     /// Base `X = q`, field `Y = h`, vertex areas at `q`; `δg`, `δN` linearised, or as the
-    /// differences `g(q + h) − g(q)`, `N(q + h) − N(q)` (`one_sided`).
-    Tangent { one_sided: bool },
+    /// differences `g(q + h) − g(q)`, `N(q + h) − N(q)` (scheme's `one_sided_variation`).
+    Tangent,
 }
 
-impl Form {
-    fn one_sided(self) -> bool {
-        matches!(self, Form::Tangent { one_sided: true })
-    }
+/// The constants one op is compiled for: the discretisation's scheme and the form.
+trait Variant: 'static {
+    const SCHEME: Scheme;
+    const FORM: Form;
+}
 
-    /// `(∂base/∂input, ∂field/∂input)` for input 0 (`X`) or 1 (`Y`); a separate site is `X`.
-    fn input_weights(self, input: usize) -> (f64, f64) {
-        match (self, input) {
-            (Form::Step { .. }, 0) => (0.5, -1.0),
-            (Form::Step { .. }, _) => (0.5, 1.0),
-            (Form::Tangent { .. }, 0) => (1.0, 0.0),
-            (Form::Tangent { .. }, _) => (0.0, 1.0),
+/// The [`Variant`] of the reference (else standard) discretisation in the step (else tangent)
+/// form.
+struct Config<const REFERENCE: bool, const STEP: bool>;
+
+impl<const REFERENCE: bool, const STEP: bool> Variant for Config<REFERENCE, STEP> {
+    const SCHEME: Scheme = if REFERENCE {
+        Discretization::Reference
+    } else {
+        Discretization::Standard
+    }
+    .scheme();
+    const FORM: Form = if STEP { Form::Step } else { Form::Tangent };
+}
+
+/// The fused op of `form` in `discretization`, on any scalar.
+pub(super) fn op<T: Scalar>(
+    plan: Arc<Plan>,
+    discretization: Discretization,
+    form: Form,
+) -> Arc<dyn CustomOp<T>> {
+    match (discretization, form) {
+        (Discretization::Standard, Form::Step) => Arc::new(H2Op::<Config<false, true>>::new(plan)),
+        (Discretization::Standard, Form::Tangent) => {
+            Arc::new(H2Op::<Config<false, false>>::new(plan))
+        }
+        (Discretization::Reference, Form::Step) => Arc::new(H2Op::<Config<true, true>>::new(plan)),
+        (Discretization::Reference, Form::Tangent) => {
+            Arc::new(H2Op::<Config<true, false>>::new(plan))
         }
     }
 }
@@ -129,25 +149,30 @@ struct FaceEdges<T> {
     site: Option<Edges<T>>,
 }
 
-/// The six sums of one step or tangent vector (see the module docs).
-pub(super) struct H2Op {
-    pub plan: Arc<Plan>,
-    pub form: Form,
+/// The adjoints `p̄_j`, `p̄_k` of two corners of a face (`p̄_i = −(p̄_j + p̄_k)`).
+type Pair<T> = [V3<T>; 2];
+
+/// Corner `c` of a face from its [`Pair`].
+#[inline(always)]
+fn corner<T: Scalar>([pj, pk]: Pair<T>, c: usize) -> V3<T> {
+    match c {
+        0 => neg(add(pj, pk)),
+        1 => pj,
+        _ => pk,
+    }
 }
 
-/// Per face in the backward pass: the adjoints of its three corners in both inputs.
-const FACE_BAR: usize = 18;
-
-/// Row `v` of an `n × 3` array.
-#[inline(always)]
-fn point<T: Scalar>(data: &[T], v: usize) -> V3<T> {
-    [data[3 * v], data[3 * v + 1], data[3 * v + 2]]
+/// The backward face pass's values: per face the [`Pair`]s of the base and the field, and of the
+/// site when it is apart from the base (else empty).
+struct FaceBars<T> {
+    pairs: Vec<[Pair<T>; 2]>,
+    site: Vec<Pair<T>>,
 }
 
-/// Columns 1–3 of row `v` of an `n × 4` array.
-#[inline(always)]
-fn point4<T: Scalar>(data: &[T], v: usize) -> V3<T> {
-    [data[4 * v + 1], data[4 * v + 2], data[4 * v + 3]]
+/// The six sums of one step or tangent vector (see the module docs), compiled for `V`.
+struct H2Op<V> {
+    plan: Arc<Plan>,
+    variant: PhantomData<fn() -> V>,
 }
 
 /// `f(items, rows)` over consecutive blocks of `block` items (`n` in all), with the items'
@@ -181,7 +206,37 @@ fn fold<T: Scalar, const K: usize>(partials: &[[T; K]]) -> [T; K] {
     })
 }
 
-impl H2Op {
+/// Row `v` of an `n × 3` array.
+#[inline(always)]
+fn point<T: Scalar>(data: &[T], v: usize) -> V3<T> {
+    [data[3 * v], data[3 * v + 1], data[3 * v + 2]]
+}
+
+/// Values 1–3 of a row `[a, p0, p1, p2]`.
+#[inline(always)]
+fn tail<T: Scalar>(row: &[T]) -> V3<T> {
+    [row[1], row[2], row[3]]
+}
+
+impl<V: Variant> H2Op<V> {
+    const STEP: bool = matches!(V::FORM, Form::Step);
+    /// Vertex areas at a site apart from the base: the step's start.
+    const SITE: bool = Self::STEP && V::SCHEME.areas_at_step_start;
+    const ONE_SIDED: bool = !Self::STEP && V::SCHEME.one_sided_variation;
+    /// `(∂base/∂input, ∂field/∂input)` for the inputs `X`, `Y`; a separate site is `X`.
+    const INPUT_WEIGHTS: [(f64, f64); 2] = if Self::STEP {
+        [(0.5, -1.0), (0.5, 1.0)]
+    } else {
+        [(1.0, 0.0), (0.0, 1.0)]
+    };
+
+    fn new(plan: Arc<Plan>) -> Self {
+        H2Op {
+            plan,
+            variant: PhantomData,
+        }
+    }
+
     /// The vertices at the corners of face `f`.
     #[inline(always)]
     fn corners(&self, f: usize) -> [usize; 3] {
@@ -194,56 +249,57 @@ impl H2Op {
         let [i, j, k] = self.corners(f);
         let px = [point(x, i), point(x, j), point(x, k)];
         let py = [point(y, i), point(y, j), point(y, k)];
-        match self.form {
-            Form::Step { areas_at_start } => {
-                let d = [sub(py[0], px[0]), sub(py[1], px[1]), sub(py[2], px[2])];
-                let half = T::cst(0.5);
-                let m = [
-                    add(px[0], scale(d[0], half)),
-                    add(px[1], scale(d[1], half)),
-                    add(px[2], scale(d[2], half)),
-                ];
-                FaceEdges {
-                    base: Base::new(edges(m)),
-                    field: edges(d),
-                    site: areas_at_start.then(|| edges(px)),
-                }
+        if Self::STEP {
+            let d = [sub(py[0], px[0]), sub(py[1], px[1]), sub(py[2], px[2])];
+            let half = T::cst(0.5);
+            let m = [
+                add(px[0], scale(d[0], half)),
+                add(px[1], scale(d[1], half)),
+                add(px[2], scale(d[2], half)),
+            ];
+            FaceEdges {
+                base: Base::new(edges(m)),
+                field: edges(d),
+                site: Self::SITE.then(|| edges(px)),
             }
-            Form::Tangent { .. } => FaceEdges {
+        } else {
+            FaceEdges {
                 base: Base::new(edges(px)),
                 field: edges(py),
                 site: None,
-            },
+            }
         }
     }
 
     /// The field at vertex `v`.
     #[inline(always)]
     fn field<T: Scalar>(&self, x: &[T], y: &[T], v: usize) -> V3<T> {
-        match self.form {
-            Form::Step { .. } => sub(point(y, v), point(x, v)),
-            Form::Tangent { .. } => point(y, v),
+        if Self::STEP {
+            sub(point(y, v), point(x, v))
+        } else {
+            point(y, v)
         }
     }
 
-    /// Forward face pass: the first-order sums, and the per-face rows of [`Plan::face_width`].
+    /// Forward face pass: the per-face rows of [`Plan::face_width`] into `rows` and the
+    /// first-order sums.
     fn forward_faces<T: Scalar>(&self, x: &[T], y: &[T], rows: &mut [T]) -> [T; 4] {
         let plan = &*self.plan;
         let width = plan.face_width();
-        let one_sided = self.form.one_sided();
         let partials = blocks(plan.n_faces(), FACE_BLOCK, rows, width, |faces, rows| {
             let mut sums = [T::zero(); 4];
             for (k, f) in faces.enumerate() {
                 let face = self.face(x, y, f);
                 if plan.first_order_terms() {
-                    let d = first_order(&face.base, &face.field, one_sided);
+                    let d = first_order(&face.base, &face.field, Self::ONE_SIDED);
                     sums.iter_mut().zip(d).for_each(|(s, d)| *s += d);
                 }
                 if width > 0 {
                     let row = &mut rows[k * width..(k + 1) * width];
-                    row[0] = site_area(plan.vertex_areas, &face.base, face.site.as_ref());
+                    let site = face.site.as_ref();
+                    row[0] = site_area(V::SCHEME.vertex_areas, &face.base, site);
                     if plan.on.a2 {
-                        let lap = laplacian(plan.laplacian, &face.base, &face.field);
+                        let lap = laplacian(V::SCHEME.laplacian, &face.base, &face.field);
                         row[1..].copy_from_slice(lap.as_flattened());
                     }
                 }
@@ -262,18 +318,18 @@ impl H2Op {
     ) -> [T; 2] {
         let plan = &*self.plan;
         let width = plan.face_width();
-        let (share, offset) = vertex_area_rule(plan.vertex_areas);
+        let (share, offset) = vertex_area_rule(V::SCHEME.vertex_areas);
         let partials = blocks(plan.n_vertices, VERTEX_BLOCK, vertex, 4, |vs, rows| {
             let mut sums = [T::zero(); 2];
             for (v, row) in vs.zip(rows.chunks_exact_mut(4)) {
                 let mut area = T::zero();
                 let mut lap = [T::zero(); 3];
-                for (f, c) in plan.incidence.of(v) {
-                    let face = &faces[f * width..(f + 1) * width];
-                    area += face[0];
-                    if plan.on.a2 {
-                        for (l, &d) in lap.iter_mut().zip(&face[1 + 3 * c..4 + 3 * c]) {
-                            *l += d;
+                for c in 0..3 {
+                    for f in plan.incidence.at(v, c) {
+                        let face = &faces[f * width..(f + 1) * width];
+                        area += face[0];
+                        if plan.on.a2 {
+                            acc(&mut lap, point(&face[1..], c));
                         }
                     }
                 }
@@ -300,8 +356,7 @@ impl H2Op {
         let mut bars = vec![T::zero(); 4 * plan.n_vertices];
         blocks(plan.n_vertices, VERTEX_BLOCK, &mut bars, 4, |vs, rows| {
             for (v, row) in vs.zip(rows.chunks_exact_mut(4)) {
-                let area = saved[4 * v];
-                let lap = point4(saved, v);
+                let (area, lap) = (saved[4 * v], tail(&saved[4 * v..]));
                 let d = self.field(x, y, v);
                 let q = dot(lap, lap) / (area * area);
                 row[0] = g[0] * dot(d, d) - g[5] * q;
@@ -312,114 +367,123 @@ impl H2Op {
         bars
     }
 
-    /// Backward face pass: per face the adjoints of its corners `i, j, k` in input `X`, then
-    /// in `Y` (`n_f × 18`).
-    fn face_adjoints<T: Scalar>(&self, x: &[T], y: &[T], vbar: &[T], g: [T; 6]) -> Vec<T> {
+    /// Backward face pass: per face `p̄_j`, `p̄_k` of the base and the field and, with a separate
+    /// site, of the site. Every face's values are its own, so any split of the faces among
+    /// threads gives the same result; they are collected without zero-filling.
+    fn face_adjoints<T: Scalar>(&self, x: &[T], y: &[T], vbar: &[T], g: [T; 6]) -> FaceBars<T> {
         let plan = &*self.plan;
-        let one_sided = self.form.one_sided();
-        let weights = [g[1], g[2], g[3], g[4]];
-        let (share, _) = vertex_area_rule(plan.vertex_areas);
-        let input_weights = [0, 1].map(|i| {
-            let (b, f) = self.form.input_weights(i);
-            (T::cst(b), T::cst(f))
-        });
-        let mut out = vec![T::zero(); FACE_BAR * plan.n_faces()];
-        blocks(
-            plan.n_faces(),
-            FACE_BLOCK,
-            &mut out,
-            FACE_BAR,
-            |faces, rows| {
-                for (f, row) in faces.zip(rows.chunks_exact_mut(FACE_BAR)) {
-                    let face = self.face(x, y, f);
-                    let zero = [[T::zero(); 3]; 3];
-                    let (mut eb, mut xb, mut sb) = (zero, zero, zero);
-                    if plan.first_order_terms() {
-                        let base = &face.base;
-                        first_order_adjoint(
-                            base,
-                            &face.field,
-                            one_sided,
-                            weights,
-                            &mut eb,
-                            &mut xb,
-                        );
-                    }
-                    if plan.vertex_terms() {
-                        let [i, j, k] = self.corners(f);
-                        let abar = (vbar[4 * i] + vbar[4 * j] + vbar[4 * k]) * T::cst(share);
-                        let site = face.site.as_ref();
-                        let site_bar = if site.is_some() { &mut sb } else { &mut eb };
-                        site_area_adjoint(plan.vertex_areas, &face.base, site, abar, site_bar);
-                        if plan.on.a2 {
-                            let cb = [point4(vbar, i), point4(vbar, j), point4(vbar, k)];
-                            laplacian_adjoint(
-                                plan.laplacian,
-                                &face.base,
-                                &face.field,
-                                cb,
-                                &mut eb,
-                                &mut xb,
-                            );
-                        }
-                    }
-                    for (input, (wb, wf)) in input_weights.into_iter().enumerate() {
-                        let mut edge_bar = [
-                            add(scale(eb[0], wb), scale(xb[0], wf)),
-                            add(scale(eb[1], wb), scale(xb[1], wf)),
-                            add(scale(eb[2], wb), scale(xb[2], wf)),
-                        ];
-                        if input == 0 && face.site.is_some() {
-                            edge_bar = [
-                                add(edge_bar[0], sb[0]),
-                                add(edge_bar[1], sb[1]),
-                                add(edge_bar[2], sb[2]),
-                            ];
-                        }
-                        let corners = corner_adjoints(edge_bar);
-                        row[9 * input..9 * input + 9].copy_from_slice(corners.as_flattened());
-                    }
+        let weights = FirstOrderWeights::new([g[1], g[2], g[3], g[4]]);
+        let (share, _) = vertex_area_rule(V::SCHEME.vertex_areas);
+        let face_bars = |f: usize| {
+            let face = self.face(x, y, f);
+            // −0, not 0: the first addition into an accumulator is exact and free
+            let zero = [[-T::zero(); 3]; 3];
+            let (mut eb, mut xb, mut sb) = (zero, zero, zero);
+            if plan.vertex_terms() {
+                let [i, j, k] = self.corners(f).map(|v| &vbar[4 * v..4 * v + 4]);
+                let abar = (i[0] + j[0] + k[0]) * T::cst(share);
+                let site = face.site.as_ref();
+                let site_bar = if Self::SITE { &mut sb } else { &mut eb };
+                site_area_adjoint(V::SCHEME.vertex_areas, &face.base, site, abar, site_bar);
+                if plan.on.a2 {
+                    let cb = [tail(i), tail(j), tail(k)];
+                    let rule = V::SCHEME.laplacian;
+                    laplacian_adjoint(rule, &face.base, &face.field, cb, &mut eb, &mut xb);
                 }
-            },
-        );
-        out
+            }
+            if plan.first_order_terms() {
+                let (base, field) = (&face.base, &face.field);
+                first_order_adjoint(base, field, Self::ONE_SIDED, &weights, &mut eb, &mut xb);
+            }
+            ([corner_pair(eb), corner_pair(xb)], corner_pair(sb))
+        };
+        let faces = (0..plan.n_faces()).into_par_iter().with_min_len(FACE_BLOCK);
+        let mut bars = FaceBars {
+            pairs: Vec::new(),
+            site: Vec::new(),
+        };
+        if Self::SITE {
+            faces
+                .map(face_bars)
+                .unzip_into_vecs(&mut bars.pairs, &mut bars.site);
+        } else {
+            faces
+                .map(|f| face_bars(f).0)
+                .collect_into_vec(&mut bars.pairs);
+        }
+        bars
     }
 
-    /// Final vertex pass: per vertex the gathered corner adjoints of both inputs, plus the
-    /// direct a0 part `∂field/∂input · 2 ḡ0 A_v Δ_v` (`n × 6`: `X̄_v`, then `Ȳ_v`).
+    /// Final vertex pass, adding into the adjoints `[X̄, Ȳ]` of the inputs: per vertex the sums
+    /// `B`, `F`, `S` of its corners' base, field and site adjoints, then `X̄_v += b_X B + f_X F
+    /// + S`, `Ȳ_v += b_Y B + f_Y F` with `(b, f) = ∂(base, field)/∂input`, plus the direct a0
+    /// part `f · 2 ḡ0 A_v Δ_v`.
     fn gather<T: Scalar>(
         &self,
         (x, y): (&[T], &[T]),
         saved: &[T],
-        face_bars: &[T],
+        face_bars: &FaceBars<T>,
         g0: T,
-    ) -> Vec<T> {
+        [grad_x, grad_y]: [&mut [T]; 2],
+    ) {
         let plan = &*self.plan;
-        let direct = [0, 1].map(|input| T::cst(2.0 * self.form.input_weights(input).1) * g0);
-        let mut out = vec![T::zero(); 6 * plan.n_vertices];
-        blocks(plan.n_vertices, VERTEX_BLOCK, &mut out, 6, |vs, rows| {
-            for (v, row) in vs.zip(rows.chunks_exact_mut(6)) {
-                for (f, c) in plan.incidence.of(v) {
-                    let at = FACE_BAR * f + 3 * c;
-                    for (input, part) in row.chunks_exact_mut(3).enumerate() {
-                        let bars = &face_bars[at + 9 * input..at + 9 * input + 3];
-                        part.iter_mut().zip(bars).for_each(|(r, &b)| *r += b);
+        let [(bx, fx), (by, fy)] = Self::INPUT_WEIGHTS.map(|(b, f)| (T::cst(b), T::cst(f)));
+        let direct = Self::INPUT_WEIGHTS.map(|(_, f)| T::cst(2.0 * f) * g0);
+        let chunk = 3 * VERTEX_BLOCK;
+        grad_x
+            .par_chunks_mut(chunk)
+            .zip(grad_y.par_chunks_mut(chunk))
+            .enumerate()
+            .for_each(|(b, (gx, gy))| {
+                let rows = gx.chunks_exact_mut(3).zip(gy.chunks_exact_mut(3));
+                for (v, (gx, gy)) in (b * VERTEX_BLOCK..).zip(rows) {
+                    let mut sums = [[-T::zero(); 3]; 3];
+                    for c in 0..3 {
+                        for f in plan.incidence.at(v, c) {
+                            let [base, field] = face_bars.pairs[f];
+                            acc(&mut sums[0], corner(base, c));
+                            acc(&mut sums[1], corner(field, c));
+                            if Self::SITE {
+                                acc(&mut sums[2], corner(face_bars.site[f], c));
+                            }
+                        }
                     }
-                }
-                if plan.on.a0 {
-                    let d = self.field(x, y, v);
-                    for (part, direct) in row.chunks_exact_mut(3).zip(direct) {
-                        let w = direct * saved[4 * v];
-                        part.iter_mut().zip(d).for_each(|(r, d)| *r += w * d);
+                    let [b, f, s] = sums;
+                    let mut bar_x = add(scale(b, bx), scale(f, fx));
+                    if Self::SITE {
+                        acc(&mut bar_x, s);
                     }
+                    let mut bar_y = add(scale(b, by), scale(f, fy));
+                    if plan.on.a0 {
+                        let d = self.field(x, y, v);
+                        let area = saved[4 * v];
+                        acc(&mut bar_x, scale(d, direct[0] * area));
+                        acc(&mut bar_y, scale(d, direct[1] * area));
+                    }
+                    gx.iter_mut().zip(bar_x).for_each(|(g, b)| *g += b);
+                    gy.iter_mut().zip(bar_y).for_each(|(g, b)| *g += b);
                 }
-            }
-        });
-        out
+            });
     }
 }
 
-impl<T: Scalar> CustomOp<T> for H2Op {
+/// The adjoint buffer of an input, or `spare` (zeroed, `len` values) for an input that needs
+/// none.
+fn or_spare<'a, T: Scalar>(
+    slot: &'a mut Option<&mut [T]>,
+    spare: &'a mut Vec<T>,
+    len: usize,
+) -> &'a mut [T] {
+    match slot {
+        Some(grad) => grad,
+        None => {
+            spare.resize(len, T::zero());
+            spare
+        }
+    }
+}
+
+impl<T: Scalar, V: Variant> CustomOp<T> for H2Op<V> {
     fn name(&self) -> &'static str {
         "h2_fused"
     }
@@ -460,7 +524,10 @@ impl<T: Scalar> CustomOp<T> for H2Op {
         grad_out: &[T],
         grad_inputs: &mut [Option<&mut [T]>],
     ) {
-        if grad_inputs.iter().all(Option::is_none) {
+        let [slot_x, slot_y] = grad_inputs else {
+            unreachable!("h2_fused has two inputs")
+        };
+        if slot_x.is_none() && slot_y.is_none() {
             return;
         }
         let (x, y) = (inputs[0].data, inputs[1].data);
@@ -472,15 +539,12 @@ impl<T: Scalar> CustomOp<T> for H2Op {
             Vec::new()
         };
         let face_bars = self.face_adjoints(x, y, &vbar, g);
-        let gathered = self.gather((x, y), saved, &face_bars, g[0]);
-        for (input, slot) in grad_inputs.iter_mut().enumerate() {
-            if let Some(grad) = slot.as_deref_mut() {
-                for (r, v) in grad.chunks_exact_mut(3).zip(gathered.chunks_exact(6)) {
-                    r.iter_mut()
-                        .zip(&v[3 * input..3 * input + 3])
-                        .for_each(|(r, &b)| *r += b);
-                }
-            }
-        }
+        let len = 3 * self.plan.n_vertices;
+        let (mut spare_x, mut spare_y) = (Vec::new(), Vec::new());
+        let grads = [
+            or_spare(slot_x, &mut spare_x, len),
+            or_spare(slot_y, &mut spare_y, len),
+        ];
+        self.gather((x, y), saved, &face_bars, g[0], grads);
     }
 }
