@@ -251,16 +251,20 @@ fn main() {
     g.finish();
     criterion.final_summary();
 
-    println!("\ntruncation (pair_stats): pairs total / evaluated, certified bound on |ΔD| / D");
+    println!(
+        "\ntruncation (pair_stats): pairs total / covered (kernel evaluations), certified bound \
+         on |ΔD| / D"
+    );
     for case in &truncated {
         let stats = pair_stats(&case.source, &case.target_mesh, case.params()).expect("stats");
         let d = single.install(|| value_only(case));
         println!(
-            "{:>44}: {:.3e} / {:.3e} = {:.2}x; bound {:.2e}",
+            "{:>44}: {:.3e} / {:.3e} = {:.2}x ({:.3e}); bound {:.2e}",
             case.name,
             stats.total as f64,
+            stats.covered as f64,
+            stats.total as f64 / stats.covered.max(1) as f64,
             stats.evaluated as f64,
-            stats.total as f64 / stats.evaluated.max(1) as f64,
             stats.dropped_bound / d.abs()
         );
     }

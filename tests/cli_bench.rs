@@ -80,8 +80,14 @@ fn quick_bench_reports_every_figure() {
     let gflops = 2.0 * number("fma_f64_lane_ops_per_s_per_core") / 1e9;
     assert!((number("fma_gflops_per_core") - gflops).abs() <= 1e-9 * gflops);
     assert!(number("varifold_f32_rel_error") < 1e-3);
-    assert!(number("truncation_pairs_evaluated") <= number("truncation_pairs_total"));
+    // kernel evaluations ≤ covered pairs ≤ total: the self term evaluates a pair for both orders
+    assert!(number("truncation_pairs_evaluated") <= number("truncation_pairs_covered"));
+    assert!(number("truncation_pairs_covered") <= number("truncation_pairs_total"));
     assert!(number("truncation_pairs_evaluated") >= 1.0);
+    assert!(
+        number("truncation_evaluation_reduction_sigma_0_025")
+            >= number("truncation_pair_reduction_sigma_0_025")
+    );
     assert_eq!(report["quick"], true);
     assert_eq!(report["h2_frames"], 10);
     assert!(number("h2_vertices") >= 1000.0);

@@ -1,12 +1,13 @@
 //! The fast varifold paths against the straightforward ones: the AVX2 lane kernel (f64) pinned
 //! to the face-by-face kernel run on dual numbers (values and directional derivatives,
 //! ≤ 1e-12), the f32 lanes within their documented tolerance, the certified truncation within
-//! its bound, and all of them identical for 1 and 2 threads.
+//! its bound, the symmetric self term against the ordered double sum, and all of them
+//! identical for 1 and 2 threads.
 
 use autodiff::{Dual, Tape};
 use elastica::energy::varifold::{
-    OrientationKernel, Precision, SpatialKernel, VarifoldParams, VarifoldTarget, pair_stats,
-    varifold, varifold_distance_from_positions,
+    OrientationKernel, Precision, SpatialKernel, VarifoldParams, VarifoldTarget, inner_product,
+    pair_stats, varifold, varifold_distance_from_positions,
 };
 use elastica::mesh::Mesh;
 use elastica::mesh::generators::{Axis, bend, icosphere, twist, uv_torus};
@@ -122,6 +123,31 @@ fn f32_lanes_within_their_tolerance() {
 }
 
 #[test]
+fn symmetric_self_term_matches_the_ordered_sum() {
+    // `VarifoldTarget` sums ⟨S,S⟩ over unordered pairs; `inner_product(S, S)` takes S as a
+    // second set and sums all ordered pairs.
+    let s = body("s00_p00", 3000);
+    for spatial in [SpatialKernel::Gaussian, SpatialKernel::Cauchy] {
+        for orientation in ORIENTATIONS {
+            for (precision, tolerance) in [(Precision::F64, 1e-12), (Precision::F32, 1e-6)] {
+                let params = VarifoldParams {
+                    spatial,
+                    orientation,
+                    precision,
+                    ..VarifoldParams::new(0.05)
+                };
+                let ordered = inner_product(&s, &s, &params).unwrap();
+                let symmetric = VarifoldTarget::new(&s, params).unwrap().self_term();
+                assert!(
+                    (ordered - symmetric).abs() <= tolerance * ordered.abs(),
+                    "{spatial:?} {orientation:?} {precision:?}: {symmetric} vs {ordered}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
 fn truncation_stays_within_its_bound_and_skips_pairs() {
     let (s, t) = (body("s00_p00", 6000), body("s00_p01", 6000));
     for spatial in [SpatialKernel::Gaussian, SpatialKernel::Cauchy] {
@@ -130,8 +156,15 @@ fn truncation_stays_within_its_bound_and_skips_pairs() {
             ..VarifoldParams::new(0.05)
         };
         let stats = pair_stats(&s, &t, &exact).unwrap();
-        assert_eq!(stats.evaluated, stats.total);
+        assert_eq!(stats.covered, stats.total);
         assert_eq!(stats.dropped_bound, 0.0);
+        // ⟨S,S⟩ evaluates each unordered pair once (and its leaves of 8 faces with themselves).
+        let (ns, nt) = (s.faces.len() as u64, t.faces.len() as u64);
+        let self_pairs = stats.evaluated - ns * nt;
+        assert!(
+            ns * ns / 2 <= self_pairs && self_pairs <= ns * ns / 2 + 8 * ns,
+            "{self_pairs} self-term evaluations for {ns} faces"
+        );
         let (d, g) = varifold(&s, &t, &exact).unwrap();
         let tau = if spatial == SpatialKernel::Gaussian {
             1e-12
@@ -149,7 +182,7 @@ fn truncation_stays_within_its_bound_and_skips_pairs() {
             "{spatial:?}: |{dt} − {d}| > bound {}",
             stats.dropped_bound
         );
-        let reduction = stats.total as f64 / stats.evaluated as f64;
+        let reduction = stats.total as f64 / stats.covered as f64;
         if spatial == SpatialKernel::Gaussian {
             assert!(reduction >= 3.0, "only {reduction}× fewer pairs");
             assert!(
@@ -163,10 +196,7 @@ fn truncation_stays_within_its_bound_and_skips_pairs() {
                 rel_diff(&gt, &g)
             );
         }
-        assert!(
-            stats.evaluated < stats.total,
-            "{spatial:?}: nothing skipped"
-        );
+        assert!(stats.covered < stats.total, "{spatial:?}: nothing skipped");
     }
 }
 

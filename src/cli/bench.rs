@@ -18,8 +18,9 @@
 //!   per evaluation (one clock-speed state) and its median reported, so that it compares across
 //!   machines and turbo states.
 //! * Certified truncation at σ = 0.025 m on the shipped Anny body (`data/anny/`, embedded in the
-//!   binary): τ = 10⁻¹² against τ = 0, relative errors of `D` and of its gradient, and the pair
-//!   reduction `total / evaluated` of `pair_stats`.
+//!   binary): τ = 10⁻¹¹ against τ = 0, relative errors of `D` and of its gradient, the pair
+//!   reduction of the truncation `total / covered` of `pair_stats`, and `total / evaluated`
+//!   (kernel evaluations, where the symmetric self term evaluates each pair once).
 //! * H2 path energy of 10 frames on the body (13 348 vertices, default coefficients and fused
 //!   kernel; the linear path from pose p00 to pose p01, the 8 interior frames free): the time
 //!   ratios value + gradient / value and HVP / value + gradient, from interleaved medians.
@@ -72,8 +73,9 @@ const BODY: [(&str, &[u8]); 2] = [
 
 /// σ of the truncation measurement, in metres (the finest scale of a body matching schedule).
 const TRUNCATION_SIGMA: f64 = 0.025;
-/// τ of the truncation measurement.
-const TRUNCATION_TAU: f64 = 1e-12;
+/// τ of the truncation measurement: the largest power of ten whose certified bound on the body
+/// stays below 10⁻⁹ of `D` (6.9·10⁻¹⁰; 10⁻¹⁰ gives 7·10⁻⁹).
+const TRUNCATION_TAU: f64 = 1e-11;
 /// Frames of the H2 path.
 const H2_FRAMES: usize = 10;
 
@@ -172,9 +174,12 @@ struct Report {
     truncation_source_faces: usize,
     truncation_target_faces: usize,
     truncation_pairs_total: u64,
+    truncation_pairs_covered: u64,
     truncation_pairs_evaluated: u64,
-    /// `total / evaluated` pairs at τ = 10⁻¹², σ = 0.025 m.
+    /// `total / covered` pairs at τ = 10⁻¹¹, σ = 0.025 m: what the truncation skips.
     truncation_pair_reduction_sigma_0_025: f64,
+    /// `total / evaluated`: kernel evaluations, the symmetric self term included.
+    truncation_evaluation_reduction_sigma_0_025: f64,
     /// max of the two errors below.
     truncation_rel_error_sigma_0_025: f64,
     /// |D_τ − D_0| / |D_0|.
@@ -264,8 +269,11 @@ pub(crate) fn run(args: &Args, output: Output) -> CommandResult {
         truncation_source_faces: trunc.faces.0,
         truncation_target_faces: trunc.faces.1,
         truncation_pairs_total: trunc.stats.total,
+        truncation_pairs_covered: trunc.stats.covered,
         truncation_pairs_evaluated: trunc.stats.evaluated,
         truncation_pair_reduction_sigma_0_025: trunc.stats.total as f64
+            / trunc.stats.covered.max(1) as f64,
+        truncation_evaluation_reduction_sigma_0_025: trunc.stats.total as f64
             / trunc.stats.evaluated.max(1) as f64,
         truncation_rel_error_sigma_0_025: trunc.value_error.max(trunc.gradient_error),
         truncation_rel_error_value_sigma_0_025: trunc.value_error,
@@ -602,12 +610,13 @@ fn throughput(
     let mut values = [0.0; 2];
     let mut cpu_clock = true;
     // (wall seconds, per-core seconds) per evaluation of `window` evaluations of variant `k`
-    // (2: f64 on two threads, where the per-core entry is the wall time)
+    // (0: f64, 1: f32, 2: f64 on two threads, where the per-core entry is the wall time)
     let mut run = |k: usize, window: usize| {
+        let case = &cases[usize::from(k == 1)];
         let mut timed = || {
             let mut d = 0.0;
             for _ in 0..window {
-                d = cases[k.min(1)].evaluate(&mut tape, &mut grad);
+                d = case.evaluate(&mut tape, &mut grad);
             }
             d
         };
@@ -829,17 +838,25 @@ impl fmt::Display for Report {
         )?;
         writeln!(
             f,
-            "varifold truncation tau = 1e-12, sigma = 0.025 m, body {} x {} faces:",
+            "varifold truncation tau = {TRUNCATION_TAU:e}, sigma = 0.025 m, body {} x {} faces:",
             self.truncation_source_faces, self.truncation_target_faces
         )?;
         row(
             f,
-            "pairs total / evaluated",
+            "pairs total / covered",
             format!(
                 "{} / {} = {:.2}x",
                 self.truncation_pairs_total,
-                self.truncation_pairs_evaluated,
+                self.truncation_pairs_covered,
                 self.truncation_pair_reduction_sigma_0_025
+            ),
+        )?;
+        row(
+            f,
+            "kernel evaluations (symmetric self term)",
+            format!(
+                "{} = {:.2}x fewer",
+                self.truncation_pairs_evaluated, self.truncation_evaluation_reduction_sigma_0_025
             ),
         )?;
         row(

@@ -274,6 +274,12 @@ impl Pack for F64x4 {
         F64x4(unsafe { _mm256_loadu_pd(lanes.as_ptr()) })
     }
     #[inline(always)]
+    fn store(self, column: &mut [f64], i: usize) {
+        let lanes = &mut column[i..i + 4];
+        // SAFETY: `lanes` holds the 4 values written.
+        unsafe { _mm256_storeu_pd(lanes.as_mut_ptr(), self.0) }
+    }
+    #[inline(always)]
     fn splat(x: f64) -> Self {
         // SAFETY: see the module documentation.
         F64x4(unsafe { _mm256_set1_pd(x) })
@@ -305,6 +311,12 @@ impl Pack for F32x8 {
         let lanes = &column[i..i + 8];
         // SAFETY: `lanes` holds the 8 values read.
         F32x8(unsafe { _mm256_loadu_ps(lanes.as_ptr()) })
+    }
+    #[inline(always)]
+    fn store(self, column: &mut [f32], i: usize) {
+        let lanes = &mut column[i..i + 8];
+        // SAFETY: `lanes` holds the 8 values written.
+        unsafe { _mm256_storeu_ps(lanes.as_mut_ptr(), self.0) }
     }
     #[inline(always)]
     fn splat(x: f32) -> Self {

@@ -25,18 +25,24 @@ pub(super) struct Bounds {
 }
 
 impl Bounds {
-    /// Squared distance from a point (0 inside).
-    #[inline(always)]
-    pub fn distance2_to(&self, p: [f64; 3]) -> f64 {
-        (0..3)
-            .map(|i| {
-                let gap = (self.lo[i] - p[i]).max(p[i] - self.hi[i]);
-                if gap > 0.0 { gap * gap } else { 0.0 }
-            })
-            .sum()
+    /// The box of the points `ps` holding `mass`.
+    pub fn of(ps: &[[f64; 3]], mass: f64) -> Self {
+        let mut b = Bounds {
+            lo: [f64::INFINITY; 3],
+            hi: [f64::NEG_INFINITY; 3],
+            mass,
+        };
+        for p in ps {
+            for ((lo, hi), &x) in b.lo.iter_mut().zip(&mut b.hi).zip(p) {
+                *lo = lo.min(x);
+                *hi = hi.max(x);
+            }
+        }
+        b
     }
 
     /// Squared distance between two boxes (0 when they overlap).
+    #[inline(always)]
     pub fn distance2(&self, other: &Bounds) -> f64 {
         (0..3)
             .map(|i| {
@@ -49,8 +55,9 @@ impl Bounds {
 
 struct Node {
     bounds: Bounds,
-    /// The first of its leaves.
+    /// Its leaves, `first..end`.
     first: usize,
+    end: usize,
     /// Child node indices, `None` for a leaf.
     children: Option<(usize, usize)>,
 }
@@ -124,6 +131,7 @@ impl Clusters {
         self.nodes.push(Node {
             bounds: b,
             first,
+            end: first + count,
             children: None,
         });
         if count == 1 {
@@ -165,30 +173,38 @@ impl Clusters {
         &self.nodes[self.leaves[leaf]].bounds
     }
 
-    /// Appends to `runs` the slot runs of this set within squared distance `cutoff2` of `query`
-    /// (consecutive runs merged; everything when `cutoff2` is infinite) and returns the
-    /// dropped bound `Σ k(d²) M_query M_node` over the skipped nodes.
+    /// Appends to `runs` the slot runs of the leaves `leaves` of this set within squared
+    /// distance `cutoff2` of `query` (consecutive runs merged; all of them when `cutoff2` is
+    /// infinite) and returns the dropped bound `Σ k(d²) M_query M_node` over the skipped nodes.
+    /// A far node that straddles the ends of `leaves` is opened, so the bound counts exactly
+    /// the skipped leaves of the range.
     pub fn collect(
         &self,
         query: &Bounds,
         cutoff2: f64,
         kernel: impl Fn(f64) -> f64,
+        leaves: Range<usize>,
         runs: &mut Vec<Range<usize>>,
     ) -> f64 {
         runs.clear();
-        if self.nodes.is_empty() {
+        if self.nodes.is_empty() || leaves.is_empty() {
             return 0.0;
         }
+        let slots = |first: usize, end: usize| first * LEAF..(end * LEAF).min(self.n_slots());
         if cutoff2.is_infinite() {
-            runs.push(0..self.n_slots());
+            runs.push(slots(leaves.start, leaves.end));
             return 0.0;
         }
         let mut dropped = 0.0;
         let mut stack = vec![0usize];
         while let Some(n) = stack.pop() {
             let node = &self.nodes[n];
+            if node.end <= leaves.start || node.first >= leaves.end {
+                continue;
+            }
+            let inside = leaves.start <= node.first && node.end <= leaves.end;
             let d2 = query.distance2(&node.bounds);
-            if d2 >= cutoff2 {
+            if inside && d2 >= cutoff2 {
                 dropped += kernel(d2) * query.mass * node.bounds.mass;
                 continue;
             }
@@ -196,11 +212,10 @@ impl Clusters {
                 // Right first so runs come out in slot order.
                 Some((l, r)) => stack.extend([r, l]),
                 None => {
-                    let start = node.first * LEAF;
-                    let end = (start + LEAF).min(self.n_slots());
+                    let run = slots(node.first, node.end);
                     match runs.last_mut() {
-                        Some(last) if last.end == start => last.end = end,
-                        _ => runs.push(start..end),
+                        Some(last) if last.end == run.start => last.end = run.end,
+                        _ => runs.push(run),
                     }
                 }
             }
@@ -208,15 +223,20 @@ impl Clusters {
         dropped
     }
 
+    /// The box of the faces at `slots` (their centres) and their area.
+    pub fn faces_bounds(&self, slots: Range<usize>) -> Bounds {
+        Bounds::of(&self.points[slots.clone()], self.areas[slots].iter().sum())
+    }
+
     /// Sets `runs` to the runs of slots of `pieces` (whole leaves) whose leaf lies within
-    /// squared distance `cutoff2` of the face at `slot` of `source`, and returns the pairs
-    /// they hold and the bound `Σ k(d²) a_f M_leaf` over the leaves skipped.
+    /// squared distance `cutoff2` of `query` (the box of one or a few source faces), and
+    /// returns the faces they hold and the bound `Σ k(d²) M_query M_leaf` over the leaves
+    /// skipped.
     #[inline(always)]
-    pub fn near_face(
+    pub fn near(
         &self,
         pieces: &[Range<usize>],
-        source: &Clusters,
-        slot: usize,
+        query: &Bounds,
         cutoff2: f64,
         kernel: impl Fn(f64) -> f64,
         runs: &mut Vec<Range<usize>>,
@@ -230,16 +250,15 @@ impl Clusters {
             }
             return (pairs, 0.0);
         }
-        let (p, a) = (source.points[slot], source.areas[slot]);
         let mut dropped = 0.0;
         for piece in pieces {
             let mut open: Option<Range<usize>> = None;
             for leaf in piece.start / LEAF..piece.end.div_ceil(LEAF) {
                 let bounds = self.leaf_bounds(leaf);
-                let d2 = bounds.distance2_to(p);
+                let d2 = query.distance2(bounds);
                 let slots = self.leaf_slots(leaf);
                 if d2 >= cutoff2 {
-                    dropped += kernel(d2) * a * bounds.mass;
+                    dropped += kernel(d2) * query.mass * bounds.mass;
                     if let Some(run) = open.take() {
                         pairs += self.real_in(&run) as u64;
                         runs.push(run);
@@ -303,7 +322,7 @@ mod tests {
         for leaf in [0, 17, c.n_leaves() - 1] {
             let q = c.leaf_bounds(leaf);
             let mut runs = Vec::new();
-            let dropped = c.collect(q, 9.0, kernel, &mut runs);
+            let dropped = c.collect(q, 9.0, kernel, 0..c.n_leaves(), &mut runs);
             let kept: Vec<usize> = runs.iter().flat_map(|r| r.clone()).collect();
             let mut bound = 0.0;
             for slot in 0..1000 {
@@ -321,7 +340,10 @@ mod tests {
             }
             assert!(bound <= dropped * (1.0 + 1e-12), "{bound} > {dropped}");
             let mut all = Vec::new();
-            assert_eq!(c.collect(q, f64::INFINITY, kernel, &mut all), 0.0);
+            assert_eq!(
+                c.collect(q, f64::INFINITY, kernel, 0..c.n_leaves(), &mut all),
+                0.0
+            );
             assert_eq!(all, vec![0..c.n_slots()]);
         }
     }

@@ -41,7 +41,7 @@ pub(super) trait Arith:
 /// `LANES` consecutive faces of a structure-of-arrays column.
 pub(super) trait Pack: Arith {
     /// What the columns store.
-    type Elem: Copy + Send + Sync;
+    type Elem: Copy + Default + Send + Sync;
     /// What sums are carried in across blocks of target faces.
     type Sum: Scalar;
     const LANES: usize;
@@ -54,6 +54,8 @@ pub(super) trait Pack: Arith {
     fn load_split(column: &[Self::Elem], i: usize, _rest: usize) -> Self {
         Self::load(column, i)
     }
+    /// Writes the lanes to `column[i..i + LANES]`.
+    fn store(self, column: &mut [Self::Elem], i: usize);
     fn splat(x: Self::Elem) -> Self;
     /// The sum of the lanes.
     fn reduce(self) -> Self::Sum;
@@ -98,6 +100,10 @@ impl<T: Scalar> Pack for T {
         column[i]
     }
     #[inline(always)]
+    fn store(self, column: &mut [T], i: usize) {
+        column[i] = self;
+    }
+    #[inline(always)]
     fn splat(x: T) -> Self {
         x
     }
@@ -115,6 +121,17 @@ impl<T: Scalar> Pack for T {
 /// independent dependency chains overlap (the pair loop is latency-bound otherwise).
 #[derive(Clone, Copy)]
 pub(super) struct Two<P>(P, P);
+
+impl<P: Copy> Two<P> {
+    #[inline(always)]
+    pub fn new(a: P, b: P) -> Self {
+        Two(a, b)
+    }
+    #[inline(always)]
+    pub fn halves(self) -> (P, P) {
+        (self.0, self.1)
+    }
+}
 
 macro_rules! two_binop {
     ($tr:ident, $method:ident) => {
@@ -179,6 +196,11 @@ impl<P: Pack> Pack for Two<P> {
     #[inline(always)]
     fn load_split(column: &[P::Elem], i: usize, rest: usize) -> Self {
         Two(P::load(column, i), P::load(column, rest))
+    }
+    #[inline(always)]
+    fn store(self, column: &mut [P::Elem], i: usize) {
+        self.0.store(column, i);
+        self.1.store(column, i + P::LANES);
     }
     #[inline(always)]
     fn splat(x: P::Elem) -> Self {

@@ -25,6 +25,7 @@ mod clusters;
 mod kernels;
 mod lanes;
 mod op;
+mod symmetric;
 
 use std::sync::Arc;
 
@@ -238,8 +239,10 @@ pub fn inner_product(a: &Mesh, b: &Mesh, params: &VarifoldParams) -> Result<f64,
 pub struct PairStats {
     /// `|S| (|S| + |T|)`.
     pub total: u64,
-    /// Pairs the kernel evaluates.
+    /// Kernel evaluations: a pair of the self term `⟨S,S⟩` is evaluated once for both orders.
     pub evaluated: u64,
+    /// Ordered pairs whose kernel values are summed (`total` less what the truncation drops).
+    pub covered: u64,
     /// Bound on `|D_truncated − D|` (unit⁴): `Σ |w| k(d_min²) M_P M_Q` over the skipped block
     /// pairs of `⟨S,S⟩ − 2⟨S,T⟩ + ⟨T,T⟩`.
     pub dropped_bound: f64,
@@ -255,8 +258,8 @@ pub fn pair_stats(
     let (centres, normals) = mesh_rows(source)?;
     let frame = op::Frame::new(params, target.origin);
     let src = op::prepare(&centres, &normals, &frame, |x| x);
-    let work = op::work(params, &src, &[(None, 1.0), (Some(&target.f64), -2.0)]);
-    let target_self = op::work(params, &target.f64, &[(None, 1.0)]);
+    let work = op::work(params, &src, Some(1.0), &[(&target.f64, -2.0)]);
+    let target_self = op::work(params, &target.f64, Some(1.0), &[]);
     let (s, t) = (
         source.faces.len() as u64,
         target.f64.clusters.n_faces as u64,
@@ -264,6 +267,7 @@ pub fn pair_stats(
     Ok(PairStats {
         total: s * (s + t),
         evaluated: work.pairs,
+        covered: work.covered,
         dropped_bound: work.dropped_bound + target_self.dropped_bound,
     })
 }

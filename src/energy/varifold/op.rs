@@ -22,10 +22,11 @@ use super::kernels::{KernelPass, Orientation, Spatial, dispatch};
 use super::lanes::{Arith, Pack, Two};
 #[cfg(target_arch = "x86_64")]
 use super::lanes::{F32x8, F64x4};
+use super::symmetric;
 use super::{Discretization, Precision, TargetData, VarifoldParams};
 
 /// Zero faces after the slots of every layout, read by vectors that straddle a run's end.
-const ZERO_TAIL: usize = 16;
+pub(super) const ZERO_TAIL: usize = 16;
 /// Squared area below which `reference` mode clamps (areas below 1e-3).
 const REFERENCE_MIN_AREA2: f64 = 1e-6;
 
@@ -34,10 +35,10 @@ const REFERENCE_MIN_AREA2: f64 = 1e-6;
 /// areas `a` and the slope `s` of the area, `∂a/∂N = s N`. Padding slots and the
 /// [`ZERO_TAIL`] after them are faces of zero area at the origin.
 pub(super) struct Faces<E> {
-    c: [Vec<E>; 3],
-    n: [Vec<E>; 3],
-    area: Vec<E>,
-    slope: Vec<E>,
+    pub c: [Vec<E>; 3],
+    pub n: [Vec<E>; 3],
+    pub area: Vec<E>,
+    pub slope: Vec<E>,
 }
 
 /// Areas of row-major area-normals: `standard`: `a = |N|`; `reference`: `a = max(|N|, 10⁻³)`
@@ -140,29 +141,32 @@ pub(super) struct Term<'a, E> {
     pub grad_weight: f64,
 }
 
-/// What a pass did: face pairs evaluated (real faces only) and the bound on what the
-/// truncation dropped from the weighted value, `Σ |w_v| k(d²) M_P M_Q`.
+/// What a pass does: kernel evaluations (real faces only), the ordered pairs whose kernel
+/// values it sums (twice the evaluations of the symmetric self term) and the bound on what the
+/// truncation drops from the weighted value, `Σ |w_v| k(d²) M_P M_Q`.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub(super) struct Work {
     pub pairs: u64,
+    pub covered: u64,
     pub dropped_bound: f64,
 }
 
 impl Work {
-    fn add(&mut self, other: Work) {
+    pub fn add(&mut self, other: Work) {
         self.pairs += other.pairs;
+        self.covered += other.covered;
         self.dropped_bound += other.dropped_bound;
     }
 }
 
 /// Per source slot: value, ∂/∂c (3), ∂/∂N (3).
-const ROW: usize = 7;
+pub(super) const ROW: usize = 7;
 /// Target slots summed in the pair loop's arithmetic before the sums are added in `Sum`
 /// (`f64` for lanes) — also the block kept in cache across a leaf's faces.
-const TILE: usize = 512;
+pub(super) const TILE: usize = 512;
 
 /// `run` cut into pieces of at most [`TILE`] slots.
-fn tiles(run: Range<usize>) -> impl Iterator<Item = Range<usize>> {
+pub(super) fn tiles(run: Range<usize>) -> impl Iterator<Item = Range<usize>> {
     run.clone()
         .step_by(TILE)
         .map(move |start| start..(start + TILE).min(run.end))
@@ -177,16 +181,16 @@ struct Source<P> {
 /// Over a run of faces `g` (`ρ`, `d`, `u` of the pair with the source face): `Σ k a_g ζ`,
 /// `Σ k' a_g ζ d`, `Σ k a_g ζ' n_g` and `Σ k a_g (ζ − u ζ')` (see `kernels`).
 #[derive(Clone, Copy)]
-struct Sums<P> {
-    value: P,
-    dc: [P; 3],
-    dn: [P; 3],
-    da: P,
+pub(super) struct Sums<P> {
+    pub value: P,
+    pub dc: [P; 3],
+    pub dn: [P; 3],
+    pub da: P,
 }
 
 impl<P: Arith> Sums<P> {
     #[inline(always)]
-    fn zero() -> Self {
+    pub fn zero() -> Self {
         Sums {
             value: P::zero(),
             dc: [P::zero(); 3],
@@ -198,7 +202,7 @@ impl<P: Arith> Sums<P> {
 
 impl<P: Pack> Sums<P> {
     #[inline(always)]
-    fn add_into(self, s: &mut Sums<P::Sum>) {
+    pub fn add_into(self, s: &mut Sums<P::Sum>) {
         s.value += self.value.reduce();
         for i in 0..3 {
             s.dc[i] += self.dc[i].reduce();
@@ -271,10 +275,12 @@ fn pair_sums<P: Pack, K: Spatial, Z: Orientation>(
     s
 }
 
-/// A pass over the source leaves: the source set, the terms, the squared cut-off distance of
-/// the truncation (∞: exact) and the spatial kernel's bound `k(d²)` for the dropped mass.
+/// A pass over the source leaves: the source set, the weights `(w_v, w_g)` of its self term
+/// (summed by [`symmetric`]), the other sets and the squared cut-off distance of the truncation
+/// (∞: exact).
 struct Job<'a, E> {
     source: Set<'a, E>,
+    self_weights: Option<(f64, f64)>,
     terms: &'a [Term<'a, E>],
     cutoff2: f64,
 }
@@ -289,12 +295,12 @@ fn collect_runs<E, K: Spatial>(
     runs: &mut Vec<Range<usize>>,
 ) -> Work {
     let query = job.source.clusters.leaf_bounds(leaf);
-    let dropped = term
-        .set
-        .clusters
-        .collect(query, job.cutoff2, |d2| k.bound(d2), runs);
+    let clusters = term.set.clusters;
+    let all = 0..clusters.n_leaves();
+    let dropped = clusters.collect(query, job.cutoff2, |d2| k.bound(d2), all, runs);
     Work {
         pairs: 0,
+        covered: 0,
         dropped_bound: term.value_weight.abs() * dropped,
     }
 }
@@ -316,7 +322,9 @@ fn leaf_rows<P: Pack, K: Spatial, Z: Orientation>(
     for term in job.terms {
         let set = &term.set;
         let query = job.source.clusters.leaf_bounds(leaf);
-        set.clusters.collect(query, job.cutoff2, |_| 0.0, &mut runs);
+        let all = 0..set.clusters.n_leaves();
+        set.clusters
+            .collect(query, job.cutoff2, |_| 0.0, all, &mut runs);
         let (wv, wg) = (
             <P::Sum as Scalar>::cst(term.value_weight),
             <P::Sum as Scalar>::cst(term.grad_weight),
@@ -348,14 +356,9 @@ fn leaf_rows<P: Pack, K: Spatial, Z: Orientation>(
                     c: [P::splat(c[0]), P::splat(c[1]), P::splat(c[2])],
                     n: [P::splat(n[0]), P::splat(n[1]), P::splat(n[2])],
                 };
-                set.clusters.near_face(
-                    &tile,
-                    job.source.clusters,
-                    f,
-                    job.cutoff2,
-                    |_| 0.0,
-                    &mut face_runs,
-                );
+                let query = job.source.clusters.faces_bounds(f..f + 1);
+                set.clusters
+                    .near(&tile, &query, job.cutoff2, |_| 0.0, &mut face_runs);
                 let mut lanes = Sums::<P>::zero();
                 for run in &face_runs {
                     lanes = run_sums(k, z, &source, set.faces, run.clone(), lanes);
@@ -400,6 +403,22 @@ unsafe fn leaf_rows_avx2<P: Pack<Sum = f64>, K: Spatial, Z: Orientation>(
     leaf_rows::<P, K, Z>(k, z, job, leaf, rows)
 }
 
+/// [`symmetric::task`] in lanes, compiled for AVX2 + FMA.
+///
+/// # Safety
+/// The CPU must support AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn self_task_avx2<P: Pack<Sum = f64>, K: Spatial, Z: Orientation>(
+    k: K,
+    z: Z,
+    set: &Set<'_, P::Elem>,
+    cutoff2: f64,
+    task: (usize, usize),
+) -> Option<symmetric::TaskSums<f64>> {
+    symmetric::task::<P, K, Z>(k, z, set, cutoff2, task)
+}
+
 /// True when this CPU runs the lane kernels.
 pub(super) fn has_lanes() -> bool {
     #[cfg(target_arch = "x86_64")]
@@ -412,16 +431,24 @@ pub(super) fn has_lanes() -> bool {
     }
 }
 
-/// All leaves of `job` in parallel: rows in slot order.
-fn all_rows<S: Scalar, E: Sync>(
-    job: &Job<'_, E>,
-    leaf: impl Fn(&Job<'_, E>, usize, &mut [S]) + Sync,
-) -> Vec<S> {
+/// Rows in slot order: the other sets by all leaves of `job` in parallel, then the self term.
+fn all_rows<P: Pack>(
+    job: &Job<'_, P::Elem>,
+    inv_sigma2: f64,
+    leaf: impl Fn(&Job<'_, P::Elem>, usize, &mut [P::Sum]) + Sync,
+    task: impl Fn((usize, usize)) -> Option<symmetric::TaskSums<P::Sum>> + Sync,
+) -> Vec<P::Sum> {
     let clusters = job.source.clusters;
-    let mut rows = vec![S::zero(); ROW * clusters.n_slots()];
-    rows.par_chunks_mut(ROW * LEAF)
-        .enumerate()
-        .for_each(|(l, chunk)| leaf(job, l, chunk));
+    let mut rows = vec![<P::Sum as Scalar>::cst(0.0); ROW * clusters.n_slots()];
+    if !job.terms.is_empty() {
+        rows.par_chunks_mut(ROW * LEAF)
+            .enumerate()
+            .for_each(|(l, chunk)| leaf(job, l, chunk));
+    }
+    if let Some(weights) = job.self_weights {
+        let two_over_sigma = 2.0 * inv_sigma2.sqrt();
+        symmetric::add_rows::<P>(&mut rows, &job.source, weights, two_over_sigma, task);
+    }
     rows
 }
 
@@ -435,26 +462,35 @@ impl<T: Scalar> KernelPass for Pass<'_, T> {
     type Output = Vec<T>;
 
     fn run<K: Spatial, Z: Orientation>(self, k: K, z: Z) -> Vec<T> {
-        all_rows(&self.job, |job, l, rows| {
-            leaf_rows::<T, K, Z>(k, z, job, l, rows)
-        })
+        let job = &self.job;
+        all_rows::<T>(
+            job,
+            k.inv_sigma2(),
+            |job, l, rows| leaf_rows::<T, K, Z>(k, z, job, l, rows),
+            |t| symmetric::task::<T, K, Z>(k, z, &job.source, job.cutoff2, t),
+        )
     }
 }
 
 #[cfg(target_arch = "x86_64")]
-struct LanePass<'a, P: Pack> {
+struct LanePass<'a, P: Pack, Q> {
     job: Job<'a, P::Elem>,
+    self_pack: std::marker::PhantomData<Q>,
 }
 
 #[cfg(target_arch = "x86_64")]
-impl<P: Pack<Sum = f64>> KernelPass for LanePass<'_, P> {
+impl<P: Pack<Sum = f64>, Q: Pack<Elem = P::Elem, Sum = f64>> KernelPass for LanePass<'_, P, Q> {
     type Output = Vec<f64>;
 
     fn run<K: Spatial, Z: Orientation>(self, k: K, z: Z) -> Vec<f64> {
-        // SAFETY: lane passes are only built when `has_lanes()` holds.
-        all_rows(&self.job, |job, l, rows| unsafe {
-            leaf_rows_avx2::<P, K, Z>(k, z, job, l, rows)
-        })
+        let job = &self.job;
+        // SAFETY (both): lane passes are only built when `has_lanes()` holds.
+        all_rows::<P>(
+            job,
+            k.inv_sigma2(),
+            |job, l, rows| unsafe { leaf_rows_avx2::<P, K, Z>(k, z, job, l, rows) },
+            |t| unsafe { self_task_avx2::<Q, K, Z>(k, z, &job.source, job.cutoff2, t) },
+        )
     }
 }
 
@@ -552,13 +588,13 @@ pub(super) fn evaluate<T: Scalar>(
             Precision::F64 => {
                 let src = prepare(centres, normals, &frame, |x: T| x.re());
                 let t = target.map(|(t, w)| (t.f64.set(), w));
-                let rows = lane_pass::<Two<F64x4>>(params, &src, self_weights, t, cut);
+                let rows = lane_pass::<Two<F64x4>, F64x4>(params, &src, self_weights, t, cut);
                 (rows, src.clusters.order)
             }
             Precision::F32 => {
                 let src = prepare(centres, normals, &frame, |x: T| x.re() as f32);
                 let t = target.map(|(t, w)| (t.f32.set(), w));
-                let rows = lane_pass::<Two<F32x8>>(params, &src, self_weights, t, cut);
+                let rows = lane_pass::<Two<F32x8>, F32x8>(params, &src, self_weights, t, cut);
                 (rows, src.clusters.order)
             }
         };
@@ -568,15 +604,13 @@ pub(super) fn evaluate<T: Scalar>(
     } else {
         let src = prepare(centres, normals, &frame, |x: T| x);
         let cast = target.map(|(t, w)| (&t.f64.clusters, t.f64.faces.cast::<T>(), w));
-        let mut terms: Vec<_> = self_weights
-            .map(|w| term(src.set(), w))
-            .into_iter()
+        let terms: Vec<_> = cast
+            .iter()
+            .map(|(clusters, faces, w)| term(Set { clusters, faces }, *w))
             .collect();
-        if let Some((clusters, faces, w)) = &cast {
-            terms.push(term(Set { clusters, faces }, *w));
-        }
         let job = Job {
             source: src.set(),
+            self_weights,
             terms: &terms,
             cutoff2: cut,
         };
@@ -603,42 +637,43 @@ pub(super) fn evaluate<T: Scalar>(
 
 /// The lane pass of a prepared source in `E` against itself and optionally a target set.
 #[cfg(target_arch = "x86_64")]
-fn lane_pass<P: Pack<Sum = f64>>(
+fn lane_pass<P: Pack<Sum = f64>, Q: Pack<Elem = P::Elem, Sum = f64>>(
     params: &VarifoldParams,
     src: &Prepared<P::Elem>,
     self_weights: Option<(f64, f64)>,
     target: Option<Weighted<'_, P::Elem>>,
     cutoff2: f64,
 ) -> Vec<f64> {
-    let mut terms: Vec<_> = self_weights
-        .map(|(value_weight, grad_weight)| Term {
-            set: src.set(),
-            value_weight,
-            grad_weight,
-        })
+    let terms: Vec<_> = target
         .into_iter()
-        .collect();
-    if let Some((set, (value_weight, grad_weight))) = target {
-        terms.push(Term {
+        .map(|(set, (value_weight, grad_weight))| Term {
             set,
             value_weight,
             grad_weight,
-        });
-    }
+        })
+        .collect();
     let job = Job {
         source: src.set(),
+        self_weights,
         terms: &terms,
         cutoff2,
     };
-    dispatch(params, LanePass::<P> { job })
+    dispatch(
+        params,
+        LanePass::<P, Q> {
+            job,
+            self_pack: std::marker::PhantomData,
+        },
+    )
 }
 
-/// The work of a pass of `source` against each set (`None`: the source itself) with its value
-/// weight, without evaluating the kernel.
+/// The work of a pass of `source` against its own self term with value weight `self_weight`
+/// (if any) and each other set with its value weight, without evaluating the kernel.
 pub(super) fn work(
     params: &VarifoldParams,
     source: &Prepared<f64>,
-    sets: &[(Option<&Prepared<f64>>, f64)],
+    self_weight: Option<f64>,
+    sets: &[(&Prepared<f64>, f64)],
 ) -> Work {
     struct Count<'a>(&'a Job<'a, f64>);
     impl KernelPass for Count<'_> {
@@ -656,16 +691,17 @@ pub(super) fn work(
                     for term in job.terms {
                         w.add(collect_runs(k, job, leaf, term, &mut runs));
                         for f in slots.clone().take(n_real) {
-                            let (pairs, dropped) = term.set.clusters.near_face(
+                            let query = job.source.clusters.faces_bounds(f..f + 1);
+                            let (pairs, dropped) = term.set.clusters.near(
                                 &runs,
-                                job.source.clusters,
-                                f,
+                                &query,
                                 job.cutoff2,
                                 |d2| k.bound(d2),
                                 &mut face_runs,
                             );
                             w.add(Work {
                                 pairs,
+                                covered: pairs,
                                 dropped_bound: term.value_weight.abs() * dropped,
                             });
                         }
@@ -675,19 +711,24 @@ pub(super) fn work(
                 .collect();
             let mut total = Work::default();
             per_leaf.into_iter().for_each(|w| total.add(w));
+            if let Some((wv, _)) = job.self_weights {
+                let clusters = job.source.clusters;
+                total.add(symmetric::work(clusters, job.cutoff2, |d2| k.bound(d2), wv));
+            }
             total
         }
     }
     let terms: Vec<Term<'_, f64>> = sets
         .iter()
         .map(|&(set, value_weight)| Term {
-            set: set.unwrap_or(source).set(),
+            set: set.set(),
             value_weight,
             grad_weight: 0.0,
         })
         .collect();
     let job = Job {
         source: source.set(),
+        self_weights: self_weight.map(|w| (w, 0.0)),
         terms: &terms,
         cutoff2: cutoff2(params),
     };
