@@ -11,14 +11,8 @@ use elastica::mesh::Mesh;
 use elastica::mesh::generators::{Axis, bend, icosphere, uv_torus};
 use elastica::mesh::geometry::FaceIndex;
 
-const ORIENTATIONS: [OrientationKernel; 6] = [
-    OrientationKernel::Current,
-    OrientationKernel::Absolute,
-    OrientationKernel::Unoriented,
-    OrientationKernel::Oriented { sigma_n: 0.8 },
-    OrientationKernel::UnorientedGaussian { sigma_n: 0.6 },
-    OrientationKernel::Constant,
-];
+mod common;
+use common::ORIENTATIONS;
 
 /// A wavy height field over `[0, 1]²` on an `n × n` grid, every normal within 60° of +z.
 fn wavy_grid(n: usize, amplitude: f64, phase: f64) -> Mesh {

@@ -6,8 +6,8 @@
 
 use autodiff::{Dual, Tape};
 use elastica::energy::varifold::{
-    OrientationKernel, Precision, SpatialKernel, VarifoldParams, VarifoldTarget, inner_product,
-    pair_stats, varifold, varifold_distance_from_positions,
+    Precision, SpatialKernel, VarifoldParams, VarifoldTarget, inner_product, pair_stats, varifold,
+    varifold_distance_from_positions,
 };
 use elastica::mesh::Mesh;
 use elastica::mesh::generators::{Axis, bend, icosphere, twist, uv_torus};
@@ -15,14 +15,8 @@ use elastica::mesh::geometry::FaceIndex;
 use elastica::mesh::read_mesh;
 use elastica::mesh::remesh::decimate;
 
-const ORIENTATIONS: [OrientationKernel; 6] = [
-    OrientationKernel::Current,
-    OrientationKernel::Absolute,
-    OrientationKernel::Unoriented,
-    OrientationKernel::Oriented { sigma_n: 0.8 },
-    OrientationKernel::UnorientedGaussian { sigma_n: 0.6 },
-    OrientationKernel::Constant,
-];
+mod common;
+use common::ORIENTATIONS;
 
 fn source_and_target() -> (Mesh, Mesh) {
     (

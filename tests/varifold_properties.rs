@@ -14,15 +14,10 @@ use elastica::mesh::generators::{Axis, bend, icosphere, relabel, twist, uv_torus
 use elastica::mesh::geometry::FaceIndex;
 use elastica::mesh::remesh::subdivide_midpoint;
 
+mod common;
+use common::{ORIENTATIONS, rotation};
+
 const SPATIAL: [SpatialKernel; 2] = [SpatialKernel::Gaussian, SpatialKernel::Cauchy];
-const ORIENTATIONS: [OrientationKernel; 6] = [
-    OrientationKernel::Current,
-    OrientationKernel::Absolute,
-    OrientationKernel::Unoriented,
-    OrientationKernel::Oriented { sigma_n: 0.8 },
-    OrientationKernel::UnorientedGaussian { sigma_n: 0.6 },
-    OrientationKernel::Constant,
-];
 
 fn all_params(sigma: f64) -> impl Iterator<Item = VarifoldParams> {
     SPATIAL.into_iter().flat_map(move |spatial| {
@@ -138,18 +133,6 @@ fn symmetric_and_zero_on_itself() {
         let gmax = grad.iter().fold(0.0f64, |m, g| m.max(g.abs()));
         assert!(gmax <= 1e-12 * norm, "{params:?}: |∇D(S,S)| = {gmax}");
     }
-}
-
-fn rotation(axis: [f64; 3], angle: f64) -> [[f64; 3]; 3] {
-    let n = (axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]).sqrt();
-    let [x, y, z] = axis.map(|a| a / n);
-    let (s, c) = angle.sin_cos();
-    let t = 1.0 - c;
-    [
-        [c + x * x * t, x * y * t - z * s, x * z * t + y * s],
-        [y * x * t + z * s, c + y * y * t, y * z * t - x * s],
-        [z * x * t - y * s, z * y * t + x * s, c + z * z * t],
-    ]
 }
 
 #[test]

@@ -1,11 +1,26 @@
 //! Helpers shared by several integration tests (each test file includes this module with
-//! `mod common;`).
+//! `mod common;` and uses a part of it, hence the `dead_code` allowances).
 
-/// The rotation by `angle` (radians) about the unit `axis`, row-major (Rodrigues:
-/// `R = cos θ I + sin θ [a]× + (1 − cos θ) a aᵀ`).
+use elastica::energy::varifold::OrientationKernel;
+
+/// Every orientation kernel, with the parameters the varifold tests use.
+#[allow(dead_code)]
+pub const ORIENTATIONS: [OrientationKernel; 6] = [
+    OrientationKernel::Current,
+    OrientationKernel::Absolute,
+    OrientationKernel::Unoriented,
+    OrientationKernel::Oriented { sigma_n: 0.8 },
+    OrientationKernel::UnorientedGaussian { sigma_n: 0.6 },
+    OrientationKernel::Constant,
+];
+
+/// The rotation by `angle` (radians) about `axis` (any length but zero), row-major (Rodrigues:
+/// `R = cos θ I + sin θ [a]× + (1 − cos θ) a aᵀ` for the unit axis `a`).
+#[allow(dead_code)]
 pub fn rotation(axis: [f64; 3], angle: f64) -> [[f64; 3]; 3] {
     let (s, c) = angle.sin_cos();
-    let [x, y, z] = axis;
+    let norm = axis.iter().map(|a| a * a).sum::<f64>().sqrt();
+    let [x, y, z] = axis.map(|a| a / norm);
     [
         [
             c + x * x * (1.0 - c),

@@ -172,6 +172,26 @@ pub(super) fn tiles(run: Range<usize>) -> impl Iterator<Item = Range<usize>> {
         .map(move |start| start..(start + TILE).min(run.end))
 }
 
+/// Sets `tile` to the next pieces of `pieces` holding up to [`TILE`] slots (whole pieces, the
+/// last one crossing the limit); false when none is left. A tile of target slots stays in
+/// cache across the faces of a source leaf, and sums over a tile stay in the pair loop's
+/// arithmetic.
+pub(super) fn next_tile(
+    pieces: &mut impl Iterator<Item = Range<usize>>,
+    tile: &mut Vec<Range<usize>>,
+) -> bool {
+    tile.clear();
+    let mut size = 0;
+    for piece in pieces.by_ref() {
+        size += piece.len();
+        tile.push(piece);
+        if size >= TILE {
+            break;
+        }
+    }
+    !tile.is_empty()
+}
+
 /// A source face broadcast to every lane: scaled centre and normal.
 struct Source<P> {
     c: [P; 3],
@@ -332,20 +352,7 @@ fn leaf_rows<P: Pack, K: Spatial, Z: Orientation>(
         let mut sums = [Sums::<P::Sum>::zero(); LEAF];
         let mut pieces = runs.iter().flat_map(|r| tiles(r.clone()));
         let mut tile = Vec::new();
-        loop {
-            // The next ≤ TILE target slots, so they stay in cache across the leaf's faces.
-            tile.clear();
-            let mut size = 0;
-            for piece in pieces.by_ref() {
-                size += piece.len();
-                tile.push(piece);
-                if size >= TILE {
-                    break;
-                }
-            }
-            if tile.is_empty() {
-                break;
-            }
+        while next_tile(&mut pieces, &mut tile) {
             for (i, sum) in sums.iter_mut().take(n_real).enumerate() {
                 let f = slots.start + i;
                 // (No closures around the lane code: they would not inherit the caller's

@@ -27,7 +27,7 @@ use rayon::prelude::*;
 use super::clusters::{Clusters, LEAF};
 use super::kernels::{Orientation, Spatial};
 use super::lanes::{Arith, Pack, Two};
-use super::op::{Faces, ROW, Set, Sums, TILE, Work, tiles};
+use super::op::{Faces, ROW, Set, Sums, Work, next_tile, tiles};
 
 /// Runs of consecutive leaves the source is cut into; `GROUPS (GROUPS + 1) / 2` tasks.
 const GROUPS: usize = 16;
@@ -284,20 +284,7 @@ pub(super) fn task<P: Pack, K: Spatial, Z: Orientation>(
         let within = partners(clusters, p, q, leaf);
         clusters.collect(query, cutoff2, |_| 0.0, within, &mut runs);
         let mut pieces = runs.iter().flat_map(|r| tiles(r.clone()));
-        loop {
-            // The next ≤ TILE slots of the partners; sums over a tile stay in `P`.
-            tile.clear();
-            let mut size = 0;
-            for piece in pieces.by_ref() {
-                size += piece.len();
-                tile.push(piece);
-                if size >= TILE {
-                    break;
-                }
-            }
-            if tile.is_empty() {
-                break;
-            }
+        while next_tile(&mut pieces, &mut tile) {
             met = true;
             for i in (0..n_real).step_by(2) {
                 let (f, share) = first_pair(slots.start + i, n_real - i, whole, none);
