@@ -319,31 +319,39 @@ mod tests {
         let (centres, areas) = grid(1000);
         let c = Clusters::new(&centres, &areas);
         let kernel = |d2: f64| (-d2).exp();
-        for leaf in [0, 17, c.n_leaves() - 1] {
+        let n = c.n_leaves();
+        for leaf in [0, 17, n - 1] {
             let q = c.leaf_bounds(leaf);
             let mut runs = Vec::new();
-            let dropped = c.collect(q, 9.0, kernel, 0..c.n_leaves(), &mut runs);
-            let kept: Vec<usize> = runs.iter().flat_map(|r| r.clone()).collect();
-            let mut bound = 0.0;
-            for slot in 0..1000 {
-                let f = c.order[slot] as usize;
-                let p = Bounds {
-                    lo: centres[f],
-                    hi: centres[f],
-                    mass: areas[f],
-                };
-                let d2 = q.distance2(&p);
-                if !kept.contains(&slot) {
-                    assert!(d2 >= 9.0 - 1e-12, "a face within the cutoff was skipped");
-                    bound += kernel(d2) * q.mass * areas[f];
+            // The whole set, and a partition of it into three ranges of leaves.
+            let full = c.collect(q, 9.0, kernel, 0..n, &mut runs);
+            let mut parts = 0.0;
+            for range in [0..n, 0..n / 3, n / 3..2 * n / 3 + 1, 2 * n / 3 + 1..n] {
+                let dropped = c.collect(q, 9.0, kernel, range.clone(), &mut runs);
+                if range != (0..n) {
+                    parts += dropped;
                 }
+                let kept: Vec<usize> = runs.iter().flat_map(|r| r.clone()).collect();
+                let slots = range.start * LEAF..(range.end * LEAF).min(c.n_slots());
+                assert!(
+                    kept.iter().all(|s| slots.contains(s)),
+                    "a slot outside {range:?}"
+                );
+                let mut bound = 0.0;
+                for slot in slots.take_while(|&s| s < 1000) {
+                    let f = c.order[slot] as usize;
+                    let d2 = q.distance2(&Bounds::of(&[centres[f]], areas[f]));
+                    if !kept.contains(&slot) {
+                        assert!(d2 >= 9.0 - 1e-12, "a face within the cutoff was skipped");
+                        bound += kernel(d2) * q.mass * areas[f];
+                    }
+                }
+                assert!(bound <= dropped * (1.0 + 1e-12), "{bound} > {dropped}");
             }
-            assert!(bound <= dropped * (1.0 + 1e-12), "{bound} > {dropped}");
+            // Opening the nodes that straddle a range only tightens the bound.
+            assert!(parts <= full * (1.0 + 1e-12), "{parts} > {full}");
             let mut all = Vec::new();
-            assert_eq!(
-                c.collect(q, f64::INFINITY, kernel, 0..c.n_leaves(), &mut all),
-                0.0
-            );
+            assert_eq!(c.collect(q, f64::INFINITY, kernel, 0..n, &mut all), 0.0);
             assert_eq!(all, vec![0..c.n_slots()]);
         }
     }
