@@ -48,12 +48,6 @@ pub(super) trait Pack: Arith {
 
     /// `column[i..i + LANES]`.
     fn load(column: &[Self::Elem], i: usize) -> Self;
-    /// A vector whose first half is at `i` and the rest at `rest` (for runs that end half-way
-    /// through a vector; `rest` points at zero faces).
-    #[inline(always)]
-    fn load_split(column: &[Self::Elem], i: usize, _rest: usize) -> Self {
-        Self::load(column, i)
-    }
     /// Writes the lanes to `column[i..i + LANES]`.
     fn store(self, column: &mut [Self::Elem], i: usize);
     fn splat(x: Self::Elem) -> Self;
@@ -118,7 +112,8 @@ impl<T: Scalar> Pack for T {
 }
 
 /// Two vectors in lockstep: every operation is issued for both halves back to back, so two
-/// independent dependency chains overlap (the pair loop is latency-bound otherwise).
+/// independent dependency chains overlap (the pair loop is latency-bound otherwise). The pair
+/// loops put two first faces of pairs in the halves, against the same vector of second faces.
 #[derive(Clone, Copy)]
 pub(super) struct Two<P>(P, P);
 
@@ -181,37 +176,5 @@ impl<P: Arith> Arith for Two<P> {
     #[inline(always)]
     fn mul_add(self, b: Self, c: Self) -> Self {
         Two(self.0.mul_add(b.0, c.0), self.1.mul_add(b.1, c.1))
-    }
-}
-
-impl<P: Pack> Pack for Two<P> {
-    type Elem = P::Elem;
-    type Sum = P::Sum;
-    const LANES: usize = 2 * P::LANES;
-
-    #[inline(always)]
-    fn load(column: &[P::Elem], i: usize) -> Self {
-        Two(P::load(column, i), P::load(column, i + P::LANES))
-    }
-    #[inline(always)]
-    fn load_split(column: &[P::Elem], i: usize, rest: usize) -> Self {
-        Two(P::load(column, i), P::load(column, rest))
-    }
-    #[inline(always)]
-    fn store(self, column: &mut [P::Elem], i: usize) {
-        self.0.store(column, i);
-        self.1.store(column, i + P::LANES);
-    }
-    #[inline(always)]
-    fn splat(x: P::Elem) -> Self {
-        Two(P::splat(x), P::splat(x))
-    }
-    #[inline(always)]
-    fn reduce(self) -> P::Sum {
-        self.0.reduce() + self.1.reduce()
-    }
-    #[inline(always)]
-    fn to_sum(x: P::Elem) -> P::Sum {
-        P::to_sum(x)
     }
 }

@@ -1,13 +1,14 @@
 //! The fused pairwise varifold op: value and gradient of `D = ⟨S,S⟩ − 2⟨S,T⟩ + ⟨T,T⟩` in one
 //! pass over face pairs, nothing stored per pair.
 //!
-//! Faces are laid out in the order of their [`Clusters`]; each task takes one leaf of source
-//! faces, collects the runs of faces of each set it must meet (all of them, or those the
-//! certified truncation keeps) and sums over them face by face. On `f64`/`f32` tapes with AVX2
-//! and FMA the sums run in [`Lanes`] of 4 (`f64`) or 8 (`f32`) faces with a polynomial `exp`;
-//! otherwise (dual numbers, other CPUs) one face at a time in the tape's scalar. Tasks are
-//! fixed by the data and their results are added in slot order: bit-identical for any number of
-//! threads.
+//! Faces are laid out in the order of their [`Clusters`]. For `⟨S,T⟩` each task takes one leaf
+//! of source faces, collects the runs of target faces it must meet (all of them, or those the
+//! certified truncation keeps) and sums over them, two source faces at a time (the halves of a
+//! [`Two`]) against one vector of target faces; `⟨S,S⟩` goes over unordered pairs in
+//! [`symmetric`]. On `f64`/`f32` tapes with AVX2 and FMA the vectors hold 4 (`f64`) or 8
+//! (`f32`) faces and `exp` is a polynomial; otherwise (dual numbers, other CPUs) one face in the
+//! tape's scalar. Tasks are fixed by the data and their results are added in a fixed order:
+//! bit-identical for any number of threads.
 
 use std::any::TypeId;
 use std::ops::Range;
@@ -25,15 +26,13 @@ use super::lanes::{F32x8, F64x4};
 use super::symmetric;
 use super::{Discretization, Precision, TargetData, VarifoldParams};
 
-/// Zero faces after the slots of every layout, read by vectors that straddle a run's end.
-pub(super) const ZERO_TAIL: usize = 16;
 /// Squared area below which `reference` mode clamps (areas below 1e-3).
 const REFERENCE_MIN_AREA2: f64 = 1e-6;
 
 /// Faces in slot order as structure-of-arrays: centres `c` relative to an origin in units of σ,
 /// normals `n = N/a` (unit, or shorter where `reference` clamps the area; 0 for a zero area),
-/// areas `a` and the slope `s` of the area, `∂a/∂N = s N`. Padding slots and the
-/// [`ZERO_TAIL`] after them are faces of zero area at the origin.
+/// areas `a` and the slope `s` of the area, `∂a/∂N = s N`. Padding slots are faces of zero area
+/// at the origin.
 pub(super) struct Faces<E> {
     pub c: [Vec<E>; 3],
     pub n: [Vec<E>; 3],
@@ -80,7 +79,7 @@ impl<E: Copy + Default> Faces<E> {
         order: &[u32],
         convert: impl Fn(T) -> E,
     ) -> Self {
-        let s = order.len() + ZERO_TAIL;
+        let s = order.len();
         let mut faces = Faces {
             c: std::array::from_fn(|_| vec![E::default(); s]),
             n: std::array::from_fn(|_| vec![E::default(); s]),
@@ -192,12 +191,6 @@ pub(super) fn next_tile(
     !tile.is_empty()
 }
 
-/// A source face broadcast to every lane: scaled centre and normal.
-struct Source<P> {
-    c: [P; 3],
-    n: [P; 3],
-}
-
 /// Over a run of faces `g` (`ρ`, `d`, `u` of the pair with the source face): `Σ k a_g ζ`,
 /// `Σ k' a_g ζ d`, `Σ k a_g ζ' n_g` and `Σ k a_g (ζ − u ζ')` (see `kernels`).
 #[derive(Clone, Copy)]
@@ -220,79 +213,83 @@ impl<P: Arith> Sums<P> {
     }
 }
 
-impl<P: Pack> Sums<P> {
+impl<P: Pack> Sums<Two<P>> {
+    /// The sums of the two first faces (the halves) added to theirs.
     #[inline(always)]
-    pub fn add_into(self, s: &mut Sums<P::Sum>) {
-        s.value += self.value.reduce();
-        for i in 0..3 {
-            s.dc[i] += self.dc[i].reduce();
-            s.dn[i] += self.dn[i].reduce();
+    pub fn split_into(self, (s0, s1): (&mut Sums<P::Sum>, &mut Sums<P::Sum>)) {
+        macro_rules! split {
+            ($($field:tt)*) => {{
+                let (x, y) = self.$($field)*.halves();
+                s0.$($field)* += x.reduce();
+                s1.$($field)* += y.reduce();
+            }};
         }
-        s.da += self.da.reduce();
+        split!(value);
+        split!(da);
+        for i in 0..3 {
+            split!(dc[i]);
+            split!(dn[i]);
+        }
     }
 }
 
-/// The pair loop: source face `f` against slots `run` of `set`, `P::LANES` at a time.
-#[inline(always)]
-fn run_sums<P: Pack, K: Spatial, Z: Orientation>(
-    k: K,
-    z: Z,
-    f: &Source<P>,
-    set: &Faces<P::Elem>,
-    run: Range<usize>,
-    mut s: Sums<P>,
-) -> Sums<P> {
-    let mut g = run.start;
-    while g + P::LANES <= run.end {
-        s = pair_sums(k, z, f, set, g, g + P::LANES / 2, s);
-        g += P::LANES;
-    }
-    if g < run.end {
-        // Half a vector left (runs hold whole leaves): the other half reads zero faces.
-        let zero = set.area.len() - ZERO_TAIL;
-        s = pair_sums(k, z, f, set, g, zero, s);
-    }
-    s
+/// Two first faces of pairs, broadcast in the halves of a [`Two`]: scaled centres, unit
+/// normals and areas times their share (1; ½ on a leaf's own block in the self term; 0 for a
+/// missing face).
+pub(super) struct First<P> {
+    pub c: [Two<P>; 3],
+    pub n: [Two<P>; 3],
+    pub a: Two<P>,
 }
 
-/// [`run_sums`] for one vector of target faces, read by [`Pack::load_split`] at `(g, rest)`.
-/// (No closures: they would not inherit the caller's target features.)
+impl<P: Pack> First<P> {
+    /// Faces `f.0` and `f.1` of `faces`, their areas times `share`.
+    #[inline(always)]
+    pub fn new(faces: &Faces<P::Elem>, f: (usize, usize), share: (P, P)) -> Self {
+        // (No closures: they would not inherit the caller's target features.)
+        macro_rules! both {
+            ($column:expr) => {
+                Two::new(P::splat($column[f.0]), P::splat($column[f.1]))
+            };
+        }
+        let (a0, a1) = both!(faces.area).halves();
+        First {
+            c: [both!(faces.c[0]), both!(faces.c[1]), both!(faces.c[2])],
+            n: [both!(faces.n[0]), both!(faces.n[1]), both!(faces.n[2])],
+            a: Two::new(a0 * share.0, a1 * share.1),
+        }
+    }
+}
+
+/// The first faces of a leaf taken two at a time from `slot` (`left` real faces from there)
+/// and their shares: `(slot, slot + 1)`, or `slot` twice with the second share `none`.
 #[inline(always)]
-fn pair_sums<P: Pack, K: Spatial, Z: Orientation>(
-    k: K,
-    z: Z,
-    f: &Source<P>,
-    set: &Faces<P::Elem>,
-    g: usize,
-    rest: usize,
-    mut s: Sums<P>,
-) -> Sums<P> {
-    macro_rules! load {
-        ($column:expr) => {
-            P::load_split(&$column, g, rest)
-        };
+pub(super) fn first_pair<P: Copy>(
+    slot: usize,
+    left: usize,
+    share: P,
+    none: P,
+) -> ((usize, usize), (P, P)) {
+    if left >= 2 {
+        ((slot, slot + 1), (share, share))
+    } else {
+        ((slot, slot), (share, none))
     }
-    let d = [
-        f.c[0] - load!(set.c[0]),
-        f.c[1] - load!(set.c[1]),
-        f.c[2] - load!(set.c[2]),
-    ];
-    let rho = d[0].mul_add(d[0], d[1].mul_add(d[1], d[2] * d[2]));
-    let (kv, ratio) = k.eval(rho);
-    let ng = [load!(set.n[0]), load!(set.n[1]), load!(set.n[2])];
-    let u = f.n[0].mul_add(ng[0], f.n[1].mul_add(ng[1], f.n[2] * ng[2]));
-    let (zeta, dzeta, rest) = z.eval(u);
-    let ka = kv * load!(set.area);
-    let kaz = ka * zeta;
-    s.value = s.value + kaz;
-    let w = ratio * kaz;
-    let kad = ka * dzeta;
-    for i in 0..3 {
-        s.dc[i] = w.mul_add(d[i], s.dc[i]);
-        s.dn[i] = kad.mul_add(ng[i], s.dn[i]);
-    }
-    s.da = ka.mul_add(rest, s.da);
-    s
+}
+
+/// The first slot and the count (2, or 1 for the last of an odd leaf) of each [`first_pair`]
+/// of a leaf from `slot` with `n_real` real faces.
+pub(super) fn first_faces(slot: usize, n_real: usize) -> impl Iterator<Item = (usize, usize)> {
+    (0..n_real)
+        .step_by(2)
+        .map(move |i| (slot + i, (n_real - i).min(2)))
+}
+
+/// One vector of second faces read from `column` at `g`, in both halves.
+#[inline(always)]
+pub(super) fn load_both<P: Pack>(column: &[P::Elem], g: usize) -> Two<P> {
+    let v = P::load(column, g);
+    Two::new(v, v)
 }
 
 /// A pass over the source leaves: the source set, the weights `(w_v, w_g)` of its self term
@@ -325,20 +322,64 @@ fn collect_runs<E, K: Spatial>(
     }
 }
 
-/// Rows of the source faces of `leaf` (`rows` holds `ROW` values per slot of the leaf) and
-/// the work done.
+/// The pair loop's body: two first faces of the source against one vector of target faces at
+/// `g` (`B::LANES` divides [`LEAF`], so runs of whole leaves hold whole vectors). Over the
+/// target faces `g` of the pairs with a first face: `Σ k a_g ζ`, `Σ (k'/k) k a_g ζ d`,
+/// `Σ k a_g ζ' n_g` and `Σ k a_g (ζ − u ζ')` (see `kernels`).
+/// (No closures: they would not inherit the caller's target features.)
 #[inline(always)]
-fn leaf_rows<P: Pack, K: Spatial, Z: Orientation>(
+fn pair_sums<B: Pack, K: Spatial, Z: Orientation>(
     k: K,
     z: Z,
-    job: &Job<'_, P::Elem>,
+    f: &First<B>,
+    set: &Faces<B::Elem>,
+    g: usize,
+    mut s: Sums<Two<B>>,
+) -> Sums<Two<B>> {
+    macro_rules! load {
+        ($column:expr) => {
+            load_both::<B>(&$column, g)
+        };
+    }
+    let d = [
+        f.c[0] - load!(set.c[0]),
+        f.c[1] - load!(set.c[1]),
+        f.c[2] - load!(set.c[2]),
+    ];
+    let rho = d[0].mul_add(d[0], d[1].mul_add(d[1], d[2] * d[2]));
+    let (kv, ratio) = k.eval(rho);
+    let ng = [load!(set.n[0]), load!(set.n[1]), load!(set.n[2])];
+    let u = f.n[0].mul_add(ng[0], f.n[1].mul_add(ng[1], f.n[2] * ng[2]));
+    let (zeta, dzeta, rest) = z.eval(u);
+    let ka = kv * load!(set.area);
+    let kaz = ka * zeta;
+    s.value = s.value + kaz;
+    let w = ratio * kaz;
+    let kad = ka * dzeta;
+    for i in 0..3 {
+        s.dc[i] = w.mul_add(d[i], s.dc[i]);
+        s.dn[i] = kad.mul_add(ng[i], s.dn[i]);
+    }
+    s.da = ka.mul_add(rest, s.da);
+    s
+}
+
+/// Rows of the source faces of `leaf` against the other sets (`rows` holds `ROW` values per
+/// slot of the leaf). The leaf's faces go two at a time, each pair of them against the target
+/// leaves near the box of their centres.
+#[inline(always)]
+fn leaf_rows<B: Pack, K: Spatial, Z: Orientation>(
+    k: K,
+    z: Z,
+    job: &Job<'_, B::Elem>,
     leaf: usize,
-    rows: &mut [P::Sum],
+    rows: &mut [B::Sum],
 ) {
     let src = job.source.faces;
     let slots = job.source.clusters.leaf_slots(leaf);
     let n_real = job.source.clusters.real_in(&slots);
     let (mut runs, mut face_runs) = (Vec::new(), Vec::new());
+    let (one, none) = (B::one(), B::zero());
     for term in job.terms {
         let set = &term.set;
         let query = job.source.clusters.leaf_bounds(leaf);
@@ -346,35 +387,31 @@ fn leaf_rows<P: Pack, K: Spatial, Z: Orientation>(
         set.clusters
             .collect(query, job.cutoff2, |_| 0.0, all, &mut runs);
         let (wv, wg) = (
-            <P::Sum as Scalar>::cst(term.value_weight),
-            <P::Sum as Scalar>::cst(term.grad_weight),
+            <B::Sum as Scalar>::cst(term.value_weight),
+            <B::Sum as Scalar>::cst(term.grad_weight),
         );
-        let mut sums = [Sums::<P::Sum>::zero(); LEAF];
+        let mut sums = [Sums::<B::Sum>::zero(); LEAF];
         let mut pieces = runs.iter().flat_map(|r| tiles(r.clone()));
         let mut tile = Vec::new();
         while next_tile(&mut pieces, &mut tile) {
-            for (i, sum) in sums.iter_mut().take(n_real).enumerate() {
-                let f = slots.start + i;
-                // (No closures around the lane code: they would not inherit the caller's
-                // target features.)
-                let splat3 = |v: &[Vec<P::Elem>; 3]| [v[0][f], v[1][f], v[2][f]];
-                let (c, n) = (splat3(&src.c), splat3(&src.n));
-                let source = Source {
-                    c: [P::splat(c[0]), P::splat(c[1]), P::splat(c[2])],
-                    n: [P::splat(n[0]), P::splat(n[1]), P::splat(n[2])],
-                };
-                let query = job.source.clusters.faces_bounds(f..f + 1);
+            for i in (0..n_real).step_by(2) {
+                let (f, share) = first_pair(slots.start + i, n_real - i, one, none);
+                let query = job.source.clusters.faces_bounds(f.0..f.1 + 1);
                 set.clusters
                     .near(&tile, &query, job.cutoff2, |_| 0.0, &mut face_runs);
-                let mut lanes = Sums::<P>::zero();
+                let first = First::<B>::new(src, f, share);
+                let mut lanes = Sums::<Two<B>>::zero();
                 for run in &face_runs {
-                    lanes = run_sums(k, z, &source, set.faces, run.clone(), lanes);
+                    for g in run.clone().step_by(B::LANES) {
+                        lanes = pair_sums(k, z, &first, set.faces, g, lanes);
+                    }
                 }
-                lanes.add_into(sum);
+                let (s0, s1) = sums.split_at_mut(i + 1);
+                lanes.split_into((&mut s0[i], &mut s1[0]));
             }
         }
         // ∂ρ/∂c_f = 2 (c_f − c_g)/σ² = (2/σ) d in scaled units.
-        let two_over_sigma = <P::Sum as Scalar>::cst(2.0 * k.inv_sigma2().sqrt());
+        let two_over_sigma = <B::Sum as Scalar>::cst(2.0 * k.inv_sigma2().sqrt());
         for (i, (row, s)) in rows
             .chunks_exact_mut(ROW)
             .zip(&sums)
@@ -382,13 +419,13 @@ fn leaf_rows<P: Pack, K: Spatial, Z: Orientation>(
             .enumerate()
         {
             let f = slots.start + i;
-            let area = P::to_sum(src.area[f]);
+            let area = B::to_sum(src.area[f]);
             // ∂a_f/∂N_f = s N_f = s a_f n_f
-            let slope = s.da * P::to_sum(src.slope[f]) * area;
+            let slope = s.da * B::to_sum(src.slope[f]) * area;
             row[0] += wv * area * s.value;
             for j in 0..3 {
                 row[1 + j] += wg * area * two_over_sigma * s.dc[j];
-                row[4 + j] += wg * (s.dn[j] + slope * P::to_sum(src.n[j][f]));
+                row[4 + j] += wg * (s.dn[j] + slope * B::to_sum(src.n[j][f]));
             }
         }
     }
@@ -400,14 +437,14 @@ fn leaf_rows<P: Pack, K: Spatial, Z: Orientation>(
 /// The CPU must support AVX2 and FMA.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn leaf_rows_avx2<P: Pack<Sum = f64>, K: Spatial, Z: Orientation>(
+unsafe fn leaf_rows_avx2<B: Pack<Sum = f64>, K: Spatial, Z: Orientation>(
     k: K,
     z: Z,
-    job: &Job<'_, P::Elem>,
+    job: &Job<'_, B::Elem>,
     leaf: usize,
     rows: &mut [f64],
 ) {
-    leaf_rows::<P, K, Z>(k, z, job, leaf, rows)
+    leaf_rows::<B, K, Z>(k, z, job, leaf, rows)
 }
 
 /// [`symmetric::task`] in lanes, compiled for AVX2 + FMA.
@@ -480,13 +517,12 @@ impl<T: Scalar> KernelPass for Pass<'_, T> {
 }
 
 #[cfg(target_arch = "x86_64")]
-struct LanePass<'a, P: Pack, Q> {
+struct LanePass<'a, P: Pack> {
     job: Job<'a, P::Elem>,
-    self_pack: std::marker::PhantomData<Q>,
 }
 
 #[cfg(target_arch = "x86_64")]
-impl<P: Pack<Sum = f64>, Q: Pack<Elem = P::Elem, Sum = f64>> KernelPass for LanePass<'_, P, Q> {
+impl<P: Pack<Sum = f64>> KernelPass for LanePass<'_, P> {
     type Output = Vec<f64>;
 
     fn run<K: Spatial, Z: Orientation>(self, k: K, z: Z) -> Vec<f64> {
@@ -496,7 +532,7 @@ impl<P: Pack<Sum = f64>, Q: Pack<Elem = P::Elem, Sum = f64>> KernelPass for Lane
             job,
             k.inv_sigma2(),
             |job, l, rows| unsafe { leaf_rows_avx2::<P, K, Z>(k, z, job, l, rows) },
-            |t| unsafe { self_task_avx2::<Q, K, Z>(k, z, &job.source, job.cutoff2, t) },
+            |t| unsafe { self_task_avx2::<P, K, Z>(k, z, &job.source, job.cutoff2, t) },
         )
     }
 }
@@ -595,13 +631,13 @@ pub(super) fn evaluate<T: Scalar>(
             Precision::F64 => {
                 let src = prepare(centres, normals, &frame, |x: T| x.re());
                 let t = target.map(|(t, w)| (t.f64.set(), w));
-                let rows = lane_pass::<Two<F64x4>, F64x4>(params, &src, self_weights, t, cut);
+                let rows = lane_pass::<F64x4>(params, &src, self_weights, t, cut);
                 (rows, src.clusters.order)
             }
             Precision::F32 => {
                 let src = prepare(centres, normals, &frame, |x: T| x.re() as f32);
                 let t = target.map(|(t, w)| (t.f32.set(), w));
-                let rows = lane_pass::<Two<F32x8>, F32x8>(params, &src, self_weights, t, cut);
+                let rows = lane_pass::<F32x8>(params, &src, self_weights, t, cut);
                 (rows, src.clusters.order)
             }
         };
@@ -644,7 +680,7 @@ pub(super) fn evaluate<T: Scalar>(
 
 /// The lane pass of a prepared source in `E` against itself and optionally a target set.
 #[cfg(target_arch = "x86_64")]
-fn lane_pass<P: Pack<Sum = f64>, Q: Pack<Elem = P::Elem, Sum = f64>>(
+fn lane_pass<P: Pack<Sum = f64>>(
     params: &VarifoldParams,
     src: &Prepared<P::Elem>,
     self_weights: Option<(f64, f64)>,
@@ -665,13 +701,7 @@ fn lane_pass<P: Pack<Sum = f64>, Q: Pack<Elem = P::Elem, Sum = f64>>(
         terms: &terms,
         cutoff2,
     };
-    dispatch(
-        params,
-        LanePass::<P, Q> {
-            job,
-            self_pack: std::marker::PhantomData,
-        },
-    )
+    dispatch(params, LanePass::<P> { job })
 }
 
 /// The work of a pass of `source` against its own self term with value weight `self_weight`
@@ -697,15 +727,16 @@ pub(super) fn work(
                     let n_real = job.source.clusters.real_in(&slots);
                     for term in job.terms {
                         w.add(collect_runs(k, job, leaf, term, &mut runs));
-                        for f in slots.clone().take(n_real) {
-                            let query = job.source.clusters.faces_bounds(f..f + 1);
-                            let (pairs, dropped) = term.set.clusters.near(
+                        for (f, count) in first_faces(slots.start, n_real) {
+                            let query = job.source.clusters.faces_bounds(f..f + count);
+                            let (faces, dropped) = term.set.clusters.near(
                                 &runs,
                                 &query,
                                 job.cutoff2,
                                 |d2| k.bound(d2),
                                 &mut face_runs,
                             );
+                            let pairs = faces * count as u64;
                             w.add(Work {
                                 pairs,
                                 covered: pairs,

@@ -9,7 +9,7 @@
 //!
 //! The pair loop takes two first faces (the halves of a [`Two`]) against one vector of second
 //! faces, so the second faces are loaded, and their sums read and written, once per two pairs.
-//! Measured on 20k faces (Zen 1, f64): 0.73× the time of the ordered double sum.
+//! Measured on 20k faces (Zen 1, f64, one thread): 0.78× the time of the ordered double sum.
 //!
 //! The source leaves are cut into [`GROUPS`] runs of consecutive leaves. A task is a pair of
 //! groups `p ≤ q`: each leaf `A` of `p` meets the leaves of `q` after it (for `p = q`) or all
@@ -27,7 +27,9 @@ use rayon::prelude::*;
 use super::clusters::{Clusters, LEAF};
 use super::kernels::{Orientation, Spatial};
 use super::lanes::{Arith, Pack, Two};
-use super::op::{Faces, ROW, Set, Sums, Work, next_tile, tiles};
+use super::op::{
+    Faces, First, ROW, Set, Sums, Work, first_faces, first_pair, load_both, next_tile, tiles,
+};
 
 /// Runs of consecutive leaves the source is cut into; `GROUPS (GROUPS + 1) / 2` tasks.
 const GROUPS: usize = 16;
@@ -58,31 +60,6 @@ fn tasks() -> Vec<(usize, usize)> {
     (0..GROUPS)
         .flat_map(|p| (p..GROUPS).map(move |q| (p, q)))
         .collect()
-}
-
-/// Two first faces of pairs, broadcast in the halves of a [`Two`]: scaled centres, unit
-/// normals and areas times their share (1, or ½ on the leaf's own block; 0 for a missing face).
-struct First<P> {
-    c: [Two<P>; 3],
-    n: [Two<P>; 3],
-    a: Two<P>,
-}
-
-/// Faces `f.0` and `f.1` of `faces`, their areas times `share` (`0` drops the second).
-#[inline(always)]
-fn first<P: Pack>(faces: &Faces<P::Elem>, f: (usize, usize), share: (P, P)) -> First<P> {
-    // (No closures: they would not inherit the caller's target features.)
-    macro_rules! both {
-        ($column:expr) => {
-            Two::new(P::splat($column[f.0]), P::splat($column[f.1]))
-        };
-    }
-    let (a0, a1) = both!(faces.area).halves();
-    First {
-        c: [both!(faces.c[0]), both!(faces.c[1]), both!(faces.c[2])],
-        n: [both!(faces.n[0]), both!(faces.n[1]), both!(faces.n[2])],
-        a: Two::new(a0 * share.0, a1 * share.1),
-    }
 }
 
 /// The sums of the second faces of a task's pairs over the slots of group `q` (first
@@ -118,10 +95,9 @@ fn pair_sums<P: Pack, K: Spatial, Z: Orientation>(
     mut s: Sums<Two<P>>,
 ) -> Sums<Two<P>> {
     macro_rules! load {
-        ($column:expr) => {{
-            let v = P::load(&$column, g);
-            Two::new(v, v)
-        }};
+        ($column:expr) => {
+            load_both::<P>(&$column, g)
+        };
     }
     let d = [
         f.c[0] - load!(set.c[0]),
@@ -175,35 +151,6 @@ fn run_sums<P: Pack, K: Spatial, Z: Orientation>(
         s = pair_sums(k, z, f, set, (g, g - offset), (acc, stride), s);
     }
     s
-}
-
-/// The halves of `s` added to the sums of the two first faces.
-#[inline(always)]
-fn split_into<P: Pack>(s: Sums<Two<P>>, (s0, s1): (&mut Sums<P::Sum>, &mut Sums<P::Sum>)) {
-    macro_rules! split {
-        ($($field:tt)*) => {{
-            let (x, y) = s.$($field)*.halves();
-            s0.$($field)* += x.reduce();
-            s1.$($field)* += y.reduce();
-        }};
-    }
-    split!(value);
-    split!(da);
-    for i in 0..3 {
-        split!(dc[i]);
-        split!(dn[i]);
-    }
-}
-
-/// The first faces of a leaf taken two at a time from `slot` (`left` real faces from there)
-/// and their shares: `(slot, slot + 1)`, or `slot` twice with the second share 0.
-#[inline(always)]
-fn first_pair<P: Copy>(slot: usize, left: usize, share: P, none: P) -> ((usize, usize), (P, P)) {
-    if left >= 2 {
-        ((slot, slot + 1), (share, share))
-    } else {
-        ((slot, slot), (share, none))
-    }
 }
 
 /// Adds the second faces' sums over `pieces` to `out` (the sums of group `q`'s slots) and
@@ -272,10 +219,10 @@ pub(super) fn task<P: Pack, K: Spatial, Z: Orientation>(
             let own = std::slice::from_ref(&slots);
             for i in (0..n_real).step_by(2) {
                 let (f, share) = first_pair(slots.start + i, n_real - i, half, none);
-                let f = first::<P>(faces, f, share);
+                let f = First::<P>::new(faces, f, share);
                 let lanes = run_sums(k, z, &f, faces, slots.clone(), &mut second, Sums::zero());
                 let (s0, s1) = sums.split_at_mut(i + 1);
-                split_into(lanes, (&mut s0[i], &mut s1[0]));
+                lanes.split_into((&mut s0[i], &mut s1[0]));
             }
             flush(&mut second, own, &mut out.p, P::to_sum);
             met = true;
@@ -290,13 +237,13 @@ pub(super) fn task<P: Pack, K: Spatial, Z: Orientation>(
                 let (f, share) = first_pair(slots.start + i, n_real - i, whole, none);
                 let query = clusters.faces_bounds(f.0..f.1 + 1);
                 clusters.near(&tile, &query, cutoff2, |_| 0.0, &mut face_runs);
-                let f = first::<P>(faces, f, share);
+                let f = First::<P>::new(faces, f, share);
                 let mut lanes = Sums::<Two<P>>::zero();
                 for run in &face_runs {
                     lanes = run_sums(k, z, &f, faces, run.clone(), &mut second, lanes);
                 }
                 let (s0, s1) = sums.split_at_mut(i + 1);
-                split_into(lanes, (&mut s0[i], &mut s1[0]));
+                lanes.split_into((&mut s0[i], &mut s1[0]));
             }
             let target = if p == q { &mut out.p } else { &mut out.q };
             flush(&mut second, &tile, target, P::to_sum);
@@ -389,9 +336,7 @@ pub(super) fn work(
                 let within = partners(clusters, p, q, leaf);
                 let dropped = clusters.collect(query, cutoff2, &bound, within, &mut runs);
                 w.dropped_bound += 2.0 * wv.abs() * dropped;
-                for i in (0..n_real as usize).step_by(2) {
-                    let f = slots.start + i;
-                    let count = (n_real as usize - i).min(2);
+                for (f, count) in first_faces(slots.start, n_real as usize) {
                     let query = clusters.faces_bounds(f..f + count);
                     let (faces, dropped) =
                         clusters.near(&runs, &query, cutoff2, &bound, &mut face_runs);
