@@ -322,6 +322,57 @@ fn collect_runs<E, K: Spatial>(
     }
 }
 
+/// What the pair loops share for two first faces against one vector of second faces at `g`:
+/// `d = c_f − c_g` (scaled), `(k, k'/k)` at `ρ = |d|²`, the second faces' normals, `(ζ, ζ',
+/// ζ − u ζ')` of their cosine and their areas.
+pub(super) struct Pair<B> {
+    pub d: [Two<B>; 3],
+    pub k: Two<B>,
+    pub ratio: Two<B>,
+    pub ng: [Two<B>; 3],
+    pub zeta: Two<B>,
+    pub dzeta: Two<B>,
+    pub tangential: Two<B>,
+    pub area: Two<B>,
+}
+
+impl<B: Pack> Pair<B> {
+    #[inline(always)]
+    pub fn new<K: Spatial, Z: Orientation>(
+        k: K,
+        z: Z,
+        f: &First<B>,
+        set: &Faces<B::Elem>,
+        g: usize,
+    ) -> Self {
+        macro_rules! load {
+            ($column:expr) => {
+                load_both::<B>(&$column, g)
+            };
+        }
+        let d = [
+            f.c[0] - load!(set.c[0]),
+            f.c[1] - load!(set.c[1]),
+            f.c[2] - load!(set.c[2]),
+        ];
+        let rho = d[0].mul_add(d[0], d[1].mul_add(d[1], d[2] * d[2]));
+        let (k, ratio) = k.eval(rho);
+        let ng = [load!(set.n[0]), load!(set.n[1]), load!(set.n[2])];
+        let u = f.n[0].mul_add(ng[0], f.n[1].mul_add(ng[1], f.n[2] * ng[2]));
+        let (zeta, dzeta, tangential) = z.eval(u);
+        Pair {
+            d,
+            k,
+            ratio,
+            ng,
+            zeta,
+            dzeta,
+            tangential,
+            area: load!(set.area),
+        }
+    }
+}
+
 /// The pair loop's body: two first faces of the source against one vector of target faces at
 /// `g` (`B::LANES` divides [`LEAF`], so runs of whole leaves hold whole vectors). Over the
 /// target faces `g` of the pairs with a first face: `Σ k a_g ζ`, `Σ (k'/k) k a_g ζ d`,
@@ -336,31 +387,17 @@ fn pair_sums<B: Pack, K: Spatial, Z: Orientation>(
     g: usize,
     mut s: Sums<Two<B>>,
 ) -> Sums<Two<B>> {
-    macro_rules! load {
-        ($column:expr) => {
-            load_both::<B>(&$column, g)
-        };
-    }
-    let d = [
-        f.c[0] - load!(set.c[0]),
-        f.c[1] - load!(set.c[1]),
-        f.c[2] - load!(set.c[2]),
-    ];
-    let rho = d[0].mul_add(d[0], d[1].mul_add(d[1], d[2] * d[2]));
-    let (kv, ratio) = k.eval(rho);
-    let ng = [load!(set.n[0]), load!(set.n[1]), load!(set.n[2])];
-    let u = f.n[0].mul_add(ng[0], f.n[1].mul_add(ng[1], f.n[2] * ng[2]));
-    let (zeta, dzeta, rest) = z.eval(u);
-    let ka = kv * load!(set.area);
-    let kaz = ka * zeta;
+    let p = Pair::new(k, z, f, set, g);
+    let ka = p.k * p.area;
+    let kaz = ka * p.zeta;
     s.value = s.value + kaz;
-    let w = ratio * kaz;
-    let kad = ka * dzeta;
+    let w = p.ratio * kaz;
+    let kad = ka * p.dzeta;
     for i in 0..3 {
-        s.dc[i] = w.mul_add(d[i], s.dc[i]);
-        s.dn[i] = kad.mul_add(ng[i], s.dn[i]);
+        s.dc[i] = w.mul_add(p.d[i], s.dc[i]);
+        s.dn[i] = kad.mul_add(p.ng[i], s.dn[i]);
     }
-    s.da = ka.mul_add(rest, s.da);
+    s.da = ka.mul_add(p.tangential, s.da);
     s
 }
 

@@ -28,7 +28,7 @@ use super::clusters::{Clusters, LEAF};
 use super::kernels::{Orientation, Spatial};
 use super::lanes::{Arith, Pack, Two};
 use super::op::{
-    Faces, First, ROW, Set, Sums, Work, first_faces, first_pair, load_both, next_tile, tiles,
+    Faces, First, Pair, ROW, Set, Sums, Work, first_faces, first_pair, next_tile, tiles,
 };
 
 /// Runs of consecutive leaves the source is cut into; `GROUPS (GROUPS + 1) / 2` tasks.
@@ -94,40 +94,26 @@ fn pair_sums<P: Pack, K: Spatial, Z: Orientation>(
     (acc, stride): (&mut [P::Elem], usize),
     mut s: Sums<Two<P>>,
 ) -> Sums<Two<P>> {
-    macro_rules! load {
-        ($column:expr) => {
-            load_both::<P>(&$column, g)
-        };
-    }
-    let d = [
-        f.c[0] - load!(set.c[0]),
-        f.c[1] - load!(set.c[1]),
-        f.c[2] - load!(set.c[2]),
-    ];
-    let rho = d[0].mul_add(d[0], d[1].mul_add(d[1], d[2] * d[2]));
-    let (kv, ratio) = k.eval(rho);
-    let ng = [load!(set.n[0]), load!(set.n[1]), load!(set.n[2])];
-    let u = f.n[0].mul_add(ng[0], f.n[1].mul_add(ng[1], f.n[2] * ng[2]));
-    let (zeta, dzeta, tangential) = z.eval(u);
-    let w = kv * (f.a * load!(set.area));
-    let wz = w * zeta;
+    let p = Pair::new(k, z, f, set, g);
+    let w = p.k * (f.a * p.area);
+    let wz = w * p.zeta;
     s.value = s.value + wz;
-    let wr = ratio * wz;
-    let wd = w * dzeta;
-    let wt = w * tangential;
+    let wr = p.ratio * wz;
+    let wd = w * p.dzeta;
+    let wt = w * p.tangential;
     s.da = s.da + wt;
     // The second faces take both halves at once: one load and store per column.
     let column = |j: usize| h + j * stride;
     let (t0, t1) = wt.halves();
     (P::load(acc, column(6)) + (t0 + t1)).store(acc, column(6));
     for i in 0..3 {
-        let dc = wr * d[i];
+        let dc = wr * p.d[i];
         s.dc[i] = s.dc[i] + dc;
-        s.dn[i] = wd.mul_add(ng[i], s.dn[i]);
+        s.dn[i] = wd.mul_add(p.ng[i], s.dn[i]);
         let (c0, c1) = dc.halves();
         (P::load(acc, column(i)) - (c0 + c1)).store(acc, column(i));
         let (w0, w1) = wd.halves();
-        let (n0, n1) = (f.n[i].halves().0, f.n[i].halves().1);
+        let (n0, n1) = f.n[i].halves();
         let dn = w0.mul_add(n0, w1.mul_add(n1, P::load(acc, column(3 + i))));
         dn.store(acc, column(3 + i));
     }
