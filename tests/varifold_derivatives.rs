@@ -4,7 +4,7 @@
 use autodiff::check::{CheckOptions, check};
 use autodiff::function;
 use elastica::energy::varifold::{
-    Discretization, OrientationKernel, SpatialKernel, VarifoldParams, VarifoldTarget,
+    Discretization, OrientationKernel, VarifoldParams, VarifoldTarget,
     varifold_distance_from_positions,
 };
 use elastica::mesh::Mesh;
@@ -12,7 +12,7 @@ use elastica::mesh::generators::{Axis, bend, icosphere, uv_torus};
 use elastica::mesh::geometry::FaceIndex;
 
 mod common;
-use common::ORIENTATIONS;
+use common::kernel_pairs;
 
 /// A wavy height field over `[0, 1]²` on an `n × n` grid, every normal within 60° of +z.
 fn wavy_grid(n: usize, amplitude: f64, phase: f64) -> Mesh {
@@ -58,25 +58,10 @@ fn every_kernel_pair_on_closed_surfaces() {
     let source = icosphere(1, 0.5);
     let x = jitter(&source, 0.03);
     let target = bend(&uv_torus(10, 6, 0.45, 0.2), Axis::Z, 0.8);
-    for spatial in [SpatialKernel::Gaussian, SpatialKernel::Cauchy] {
-        // |u| is not differentiable where normals are orthogonal: checked on height fields below
-        for orientation in ORIENTATIONS
-            .into_iter()
-            .filter(|o| *o != OrientationKernel::Absolute)
-        {
-            let params = VarifoldParams {
-                spatial,
-                orientation,
-                ..VarifoldParams::new(0.4)
-            };
-            assert_derivatives(
-                &source,
-                &x,
-                &target,
-                params,
-                &format!("{spatial:?} {orientation:?}"),
-            );
-        }
+    // |u| is not differentiable where normals are orthogonal: checked on height fields below
+    for params in kernel_pairs(0.4).filter(|p| p.orientation != OrientationKernel::Absolute) {
+        let label = format!("{:?} {:?}", params.spatial, params.orientation);
+        assert_derivatives(&source, &x, &target, params, &label);
     }
 }
 
@@ -85,21 +70,9 @@ fn every_kernel_pair_on_height_fields() {
     let source = wavy_grid(5, 0.15, 0.0);
     let x = jitter(&source, 0.02);
     let target = wavy_grid(7, 0.2, 0.7);
-    for spatial in [SpatialKernel::Gaussian, SpatialKernel::Cauchy] {
-        for orientation in ORIENTATIONS {
-            let params = VarifoldParams {
-                spatial,
-                orientation,
-                ..VarifoldParams::new(0.3)
-            };
-            assert_derivatives(
-                &source,
-                &x,
-                &target,
-                params,
-                &format!("grid {spatial:?} {orientation:?}"),
-            );
-        }
+    for params in kernel_pairs(0.3) {
+        let label = format!("grid {:?} {:?}", params.spatial, params.orientation);
+        assert_derivatives(&source, &x, &target, params, &label);
     }
 }
 

@@ -16,7 +16,7 @@ use elastica::mesh::read_mesh;
 use elastica::mesh::remesh::decimate;
 
 mod common;
-use common::ORIENTATIONS;
+use common::{ORIENTATIONS, kernel_pairs};
 
 fn source_and_target() -> (Mesh, Mesh) {
     (
@@ -68,25 +68,18 @@ fn direction(n: usize) -> Vec<f64> {
 fn lane_kernel_matches_the_face_by_face_kernel() {
     let (s, t) = source_and_target();
     let v = direction(3 * s.n_vertices());
-    for spatial in [SpatialKernel::Gaussian, SpatialKernel::Cauchy] {
-        for orientation in ORIENTATIONS {
-            let params = VarifoldParams {
-                spatial,
-                orientation,
-                ..VarifoldParams::new(0.3)
-            };
-            let (d, grad) = varifold(&s, &t, &params).unwrap();
-            let (d_ref, slope_ref) = dual_value_and_slope(&s, &t, params, &v);
-            let slope: f64 = grad.iter().zip(&v).map(|(g, w)| g * w).sum();
-            assert!(
-                (d - d_ref).abs() <= 1e-12 * d_ref.abs(),
-                "{params:?}: D {d} vs {d_ref}"
-            );
-            assert!(
-                (slope - slope_ref).abs() <= 1e-12 * norm(&grad) * norm(&v),
-                "{params:?}: slope {slope} vs {slope_ref}"
-            );
-        }
+    for params in kernel_pairs(0.3) {
+        let (d, grad) = varifold(&s, &t, &params).unwrap();
+        let (d_ref, slope_ref) = dual_value_and_slope(&s, &t, params, &v);
+        let slope: f64 = grad.iter().zip(&v).map(|(g, w)| g * w).sum();
+        assert!(
+            (d - d_ref).abs() <= 1e-12 * d_ref.abs(),
+            "{params:?}: D {d} vs {d_ref}"
+        );
+        assert!(
+            (slope - slope_ref).abs() <= 1e-12 * norm(&grad) * norm(&v),
+            "{params:?}: slope {slope} vs {slope_ref}"
+        );
     }
 }
 
@@ -121,22 +114,18 @@ fn symmetric_self_term_matches_the_ordered_sum() {
     // `VarifoldTarget` sums ⟨S,S⟩ over unordered pairs; `inner_product(S, S)` takes S as a
     // second set and sums all ordered pairs.
     let s = body("s00_p00", 3000);
-    for spatial in [SpatialKernel::Gaussian, SpatialKernel::Cauchy] {
-        for orientation in ORIENTATIONS {
-            for (precision, tolerance) in [(Precision::F64, 1e-12), (Precision::F32, 1e-6)] {
-                let params = VarifoldParams {
-                    spatial,
-                    orientation,
-                    precision,
-                    ..VarifoldParams::new(0.05)
-                };
-                let ordered = inner_product(&s, &s, &params).unwrap();
-                let symmetric = VarifoldTarget::new(&s, params).unwrap().self_term();
-                assert!(
-                    (ordered - symmetric).abs() <= tolerance * ordered.abs(),
-                    "{spatial:?} {orientation:?} {precision:?}: {symmetric} vs {ordered}"
-                );
-            }
+    for kernels in kernel_pairs(0.05) {
+        for (precision, tolerance) in [(Precision::F64, 1e-12), (Precision::F32, 1e-6)] {
+            let params = VarifoldParams {
+                precision,
+                ..kernels
+            };
+            let ordered = inner_product(&s, &s, &params).unwrap();
+            let symmetric = VarifoldTarget::new(&s, params).unwrap().self_term();
+            assert!(
+                (ordered - symmetric).abs() <= tolerance * ordered.abs(),
+                "{params:?}: {symmetric} vs {ordered}"
+            );
         }
     }
 }

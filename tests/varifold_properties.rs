@@ -15,21 +15,7 @@ use elastica::mesh::geometry::FaceIndex;
 use elastica::mesh::remesh::subdivide_midpoint;
 
 mod common;
-use common::{ORIENTATIONS, rotation};
-
-const SPATIAL: [SpatialKernel; 2] = [SpatialKernel::Gaussian, SpatialKernel::Cauchy];
-
-fn all_params(sigma: f64) -> impl Iterator<Item = VarifoldParams> {
-    SPATIAL.into_iter().flat_map(move |spatial| {
-        ORIENTATIONS
-            .into_iter()
-            .map(move |orientation| VarifoldParams {
-                spatial,
-                orientation,
-                ..VarifoldParams::new(sigma)
-            })
-    })
-}
+use common::{kernel_pairs, rotation};
 
 fn rel(a: f64, b: f64) -> f64 {
     if a == b {
@@ -95,7 +81,7 @@ fn brute_force(a: &Mesh, b: &Mesh, p: &VarifoldParams) -> f64 {
 #[test]
 fn kernel_values_match_a_plain_double_loop() {
     let (s, t) = source_and_target();
-    for params in all_params(0.3) {
+    for params in kernel_pairs(0.3) {
         let fast = inner_product(&s, &t, &params).unwrap();
         let slow = brute_force(&s, &t, &params);
         assert!(rel(fast, slow) <= 1e-12, "{params:?}: {fast} vs {slow}");
@@ -123,7 +109,7 @@ fn kernel_values_match_a_plain_double_loop() {
 #[test]
 fn symmetric_and_zero_on_itself() {
     let (s, t) = source_and_target();
-    for params in all_params(0.25) {
+    for params in kernel_pairs(0.25) {
         let (st, _) = varifold(&s, &t, &params).unwrap();
         let (ts, _) = varifold(&t, &s, &params).unwrap();
         assert!(st > 0.0 && rel(st, ts) <= 1e-12, "{params:?}: {st} vs {ts}");
@@ -145,7 +131,7 @@ fn invariant_under_rigid_motion_and_relabelling() {
     let (ms, mt) = (motion.apply_to_mesh(&s), motion.apply_to_mesh(&t));
     let relabelled = relabel(&s, 11);
     let relabelled_target = relabel(&t, 12).mesh;
-    for params in all_params(0.3) {
+    for params in kernel_pairs(0.3) {
         let (d, grad) = varifold(&s, &t, &params).unwrap();
         let (dm, grad_m) = varifold(&ms, &mt, &params).unwrap();
         assert!(rel(d, dm) <= 1e-12, "{params:?}: rigid motion {d} vs {dm}");

@@ -1,7 +1,7 @@
 //! Helpers shared by several integration tests (each test file includes this module with
 //! `mod common;` and uses a part of it, hence the `dead_code` allowances).
 
-use elastica::energy::varifold::OrientationKernel;
+use elastica::energy::varifold::{OrientationKernel, SpatialKernel, VarifoldParams};
 
 /// Every orientation kernel, with the parameters the varifold tests use.
 #[allow(dead_code)]
@@ -13,6 +13,22 @@ pub const ORIENTATIONS: [OrientationKernel; 6] = [
     OrientationKernel::UnorientedGaussian { sigma_n: 0.6 },
     OrientationKernel::Constant,
 ];
+
+/// Every spatial × orientation kernel pair at scale `sigma`, other parameters the defaults.
+#[allow(dead_code)]
+pub fn kernel_pairs(sigma: f64) -> impl Iterator<Item = VarifoldParams> {
+    [SpatialKernel::Gaussian, SpatialKernel::Cauchy]
+        .into_iter()
+        .flat_map(move |spatial| {
+            ORIENTATIONS
+                .into_iter()
+                .map(move |orientation| VarifoldParams {
+                    spatial,
+                    orientation,
+                    ..VarifoldParams::new(sigma)
+                })
+        })
+}
 
 /// The rotation by `angle` (radians) about `axis` (any length but zero), row-major (Rodrigues:
 /// `R = cos θ I + sin θ [a]× + (1 − cos θ) a aᵀ` for the unit axis `a`).
