@@ -10,7 +10,7 @@ use elastica::mesh::vec3::{self, Vec3};
 use elastica::{Defect, Error};
 use rand::{Rng, SeedableRng, rngs::StdRng};
 
-mod common;
+use crate::common;
 
 fn random_point(rng: &mut StdRng, half_width: f64) -> Vec3 {
     [0; 3].map(|_| rng.random_range(-half_width..half_width))

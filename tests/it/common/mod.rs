@@ -1,5 +1,4 @@
-//! Helpers shared by several integration tests (each test file includes this module with
-//! `mod common;` and uses a part of it, hence the `dead_code` allowances).
+//! Helpers shared by several integration-test modules (`use crate::common;`).
 
 use elastica::energy::varifold::{OrientationKernel, SpatialKernel, VarifoldParams};
 

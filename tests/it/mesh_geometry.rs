@@ -11,7 +11,7 @@ use elastica::mesh::generators::{
 };
 use elastica::mesh::vec3::{cross, dot, norm, sub};
 
-mod common;
+use crate::common;
 
 /// `Σ_f q_i · (q_j × q_k) / 6`: the enclosed volume, positive when oriented outward.
 fn signed_volume(mesh: &Mesh) -> f64 {

@@ -11,7 +11,7 @@ use elastica::mesh::Mesh;
 use elastica::mesh::generators::{Axis, bend, icosphere, uv_torus};
 use elastica::mesh::geometry::FaceIndex;
 
-mod common;
+use crate::common;
 use common::kernel_pairs;
 
 /// A wavy height field over `[0, 1]²` on an `n × n` grid, every normal within 60° of +z.

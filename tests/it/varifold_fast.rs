@@ -15,7 +15,7 @@ use elastica::mesh::geometry::FaceIndex;
 use elastica::mesh::read_mesh;
 use elastica::mesh::remesh::decimate;
 
-mod common;
+use crate::common;
 use common::{ORIENTATIONS, kernel_pairs};
 
 fn source_and_target() -> (Mesh, Mesh) {

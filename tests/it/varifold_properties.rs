@@ -14,7 +14,7 @@ use elastica::mesh::generators::{Axis, bend, icosphere, relabel, twist, uv_torus
 use elastica::mesh::geometry::FaceIndex;
 use elastica::mesh::remesh::subdivide_midpoint;
 
-mod common;
+use crate::common;
 use common::{kernel_pairs, rotation};
 
 fn rel(a: f64, b: f64) -> f64 {

@@ -1,0 +1,7 @@
+//! The integration tests of the `solvers` crate, one module per area, compiled as one crate.
+
+mod lbfgsb;
+mod least_squares;
+mod newton_cg;
+mod stopping;
+mod unconstrained;
