@@ -11,6 +11,7 @@ pub struct TapeObjective<F> {
     function: F,
     tape: Tape<f64>,
     dual_tape: Tape<Dual<f64>>,
+    preconditioner: Option<Box<dyn solvers::Preconditioner>>,
 }
 
 impl<F: Function> TapeObjective<F> {
@@ -19,6 +20,16 @@ impl<F: Function> TapeObjective<F> {
             function,
             tape: Tape::new(),
             dual_tape: Tape::new(),
+            preconditioner: None,
+        }
+    }
+
+    /// The same objective offering `preconditioner` to the solvers
+    /// ([`solvers::Objective::precondition`]).
+    pub fn with_preconditioner(self, preconditioner: Box<dyn solvers::Preconditioner>) -> Self {
+        TapeObjective {
+            preconditioner: Some(preconditioner),
+            ..self
         }
     }
 
@@ -48,5 +59,11 @@ impl<F: Function> solvers::Objective for TapeObjective<F> {
     fn hvp(&mut self, x: &[f64], v: &[f64], hv: &mut [f64]) -> bool {
         autodiff::hvp(&self.function, &mut self.dual_tape, x, v, hv, None);
         true
+    }
+
+    fn precondition(&mut self, x: &[f64], r: &[f64], z: &mut [f64]) -> bool {
+        self.preconditioner
+            .as_mut()
+            .is_some_and(|p| p.apply(x, r, z))
     }
 }

@@ -30,10 +30,15 @@ pub(crate) struct AcceptedStep<'a> {
     pub slope0: f64,
 }
 
+/// `z = P⁻¹ r` at the current iterate; false without a preconditioner.
+pub(crate) type Precondition<'a> = dyn FnMut(&[f64], &mut [f64]) -> bool + 'a;
+
 /// How a descent method picks its direction and first trial step.
 pub(crate) trait DirectionRule {
     /// Writes the direction at a point with gradient `g` into `d`; returns the first trial step.
-    fn direction(&mut self, g: &[f64], d: &mut [f64]) -> f64;
+    /// `precondition(r, z)` applies the objective's preconditioner at that point, if it has one
+    /// (see [`Objective::precondition`]).
+    fn direction(&mut self, g: &[f64], d: &mut [f64], precondition: &mut Precondition<'_>) -> f64;
     /// Learns from an accepted step.
     fn accepted(&mut self, step: &AcceptedStep<'_>);
     /// Forgets what was learned; returns false if already in the initial state.
@@ -88,11 +93,11 @@ pub(crate) fn minimize(
     let mut y = vec![0.0; n];
     let mut work = LineSearchWork::new(n);
     loop {
-        let mut alpha0 = rule.direction(&g, &mut d);
+        let mut alpha0 = rule.direction(&g, &mut d, &mut |r, z| obj.precondition(&x, r, z));
         let mut slope0 = dot(&g, &d);
         if !(slope0 < 0.0 && slope0.is_finite() && alpha0 > 0.0 && alpha0.is_finite()) {
             rule.reset();
-            alpha0 = rule.direction(&g, &mut d);
+            alpha0 = rule.direction(&g, &mut d, &mut |_, _| false);
             slope0 = dot(&g, &d);
         }
         let budget = line_search

@@ -3,7 +3,7 @@
 //! First trial step `1/‖∇f₀‖₂`, then `α_{k−1}·‖∇f_{k−1}‖² / ‖∇f_k‖²` — the first-order change
 //! of the previous iteration repeated (N&W eq. 3.60).
 
-use crate::descent::{self, AcceptedStep, DirectionRule};
+use crate::descent::{self, AcceptedStep, DirectionRule, Precondition};
 use crate::minimizer::{Minimizer, MinimizerError, reject_bounds};
 use crate::objective::Objective;
 use crate::observer::Observer;
@@ -55,7 +55,7 @@ struct SteepestDescent {
 }
 
 impl DirectionRule for SteepestDescent {
-    fn direction(&mut self, g: &[f64], d: &mut [f64]) -> f64 {
+    fn direction(&mut self, g: &[f64], d: &mut [f64], _: &mut Precondition<'_>) -> f64 {
         for (di, gi) in d.iter_mut().zip(g) {
             *di = -gi;
         }

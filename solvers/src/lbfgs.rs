@@ -6,10 +6,13 @@
 //! `sᵀy > ε·(−∇f_kᵀs)` (L-BFGS-B's test), which keeps H positive definite.
 //! First trial step: `1/‖∇f₀‖₂` in the first iteration, else 1 — also after a memory reset, where
 //! the direction is −∇f (both as L-BFGS-B).
+//! With a preconditioner `P ≈ ∇²f` offered by the objective ([`Objective::precondition`]),
+//! `H⁰ = P⁻¹` (N&W §7.2: any symmetric positive definite initial matrix), and the first
+//! direction `−P⁻¹∇f` is tried at full length.
 
 use std::collections::VecDeque;
 
-use crate::descent::{self, AcceptedStep, DirectionRule};
+use crate::descent::{self, AcceptedStep, DirectionRule, Precondition};
 use crate::minimizer::{Minimizer, MinimizerError, reject_bounds};
 use crate::objective::Objective;
 use crate::observer::Observer;
@@ -70,6 +73,8 @@ struct TwoLoop {
     first: bool,
     pairs: VecDeque<Pair>,
     alpha: Vec<f64>,
+    /// `P⁻¹q` of a preconditioned direction.
+    work: Vec<f64>,
 }
 
 impl TwoLoop {
@@ -79,13 +84,19 @@ impl TwoLoop {
             first: true,
             pairs: VecDeque::with_capacity(memory),
             alpha: Vec::with_capacity(memory),
+            work: Vec::new(),
         }
     }
 }
 
 impl DirectionRule for TwoLoop {
-    fn direction(&mut self, g: &[f64], d: &mut [f64]) -> f64 {
+    fn direction(&mut self, g: &[f64], d: &mut [f64], precondition: &mut Precondition<'_>) -> f64 {
         let Some(newest) = self.pairs.back() else {
+            if precondition(g, d) {
+                // d = −P⁻¹g: a Newton-like step of the model P, tried at full length
+                d.iter_mut().for_each(|di| *di = -*di);
+                return 1.0;
+            }
             for (di, gi) in d.iter_mut().zip(g) {
                 *di = -gi;
             }
@@ -100,10 +111,16 @@ impl DirectionRule for TwoLoop {
             axpy(-a, &p.y, d);
             self.alpha.push(a);
         }
-        // r ← γ q; oldest to newest: b = ρᵢ yᵢᵀr, r ← r + (aᵢ − b) sᵢ.
-        for di in d.iter_mut() {
-            *di *= gamma;
+        // r ← H⁰q: P⁻¹q with a preconditioner, else γq.
+        self.work.resize(d.len(), 0.0);
+        if precondition(d, &mut self.work) {
+            d.copy_from_slice(&self.work);
+        } else {
+            for di in d.iter_mut() {
+                *di *= gamma;
+            }
         }
+        // oldest to newest: b = ρᵢ yᵢᵀr, r ← r + (aᵢ − b) sᵢ.
         for (p, &a) in self.pairs.iter().zip(self.alpha.iter().rev()) {
             let b = p.rho * dot(&p.y, d);
             axpy(a - b, &p.s, d);

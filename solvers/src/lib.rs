@@ -36,6 +36,7 @@ mod objective;
 mod observer;
 mod options;
 mod report;
+pub mod sparse;
 pub mod testing;
 mod vector;
 
@@ -53,7 +54,7 @@ pub use lbfgs::Lbfgs;
 pub use lbfgsb::Lbfgsb;
 pub use minimizer::{MINIMIZER_NAMES, Minimizer, MinimizerError, minimizer_by_name};
 pub use newton_cg::NewtonCg;
-pub use objective::{FnObjective, LeastSquares, LeastSquaresObjective, Objective};
+pub use objective::{FnObjective, LeastSquares, LeastSquaresObjective, Objective, Preconditioner};
 pub use observer::{
     Control, FnObserver, History, IterRecord, Log, NoObserver, Observer, Observers, Progress,
 };

@@ -9,6 +9,11 @@
 //! while zooming on `[α_lo, α_hi]`, the cubic through both ends (N&W eq. 3.59), clamped to the
 //! middle 80 % of the interval.
 //!
+//! Rounding: where `|φ(α) − φ(0)| ≤ flat·|φ(0)|` the values no longer tell whether f decreased,
+//! and a trial that meets the curvature condition is accepted on it alone (the approximate Wolfe
+//! conditions of Hager & Zhang 2005, §4, with `c2 < 1 − 2c1`). Without it, a solve near a
+//! minimum of an ill-conditioned f fails its line search before the gradient is small.
+//!
 //! Non-finite values: a trial where f or ∇f is not finite is taken as "too far": it becomes the
 //! upper end of the bracket and the next trial bisects towards the last good step. The failure
 //! then records that non-finite values were seen, so the caller can report
@@ -176,6 +181,13 @@ impl Search<'_> {
         p.slope.abs() <= -self.options.c2 * self.slope0
     }
 
+    /// The approximate Wolfe conditions: φ(α) within rounding of φ(0), and curvature.
+    fn approximate_wolfe(&self, p: &Point) -> bool {
+        p.finite
+            && (p.value - self.f0).abs() <= self.options.flat * self.f0.abs()
+            && self.curvature(p)
+    }
+
     /// Bracketing phase (N&W Algorithm 3.5).
     fn run(&mut self, alpha0: f64) -> Result<Step, Failure> {
         let mut prev = Point {
@@ -188,6 +200,9 @@ impl Search<'_> {
         let mut first = true;
         loop {
             let p = self.eval(alpha)?;
+            if self.approximate_wolfe(&p) {
+                return Ok(self.accept(p));
+            }
             if !p.finite || !self.sufficient_decrease(&p) || (!first && p.value >= prev.value) {
                 return self.zoom(prev, p);
             }
@@ -224,6 +239,9 @@ impl Search<'_> {
                 mid
             };
             let p = self.eval(alpha)?;
+            if self.approximate_wolfe(&p) {
+                return Ok(self.accept(p));
+            }
             if !p.finite || !self.sufficient_decrease(&p) || p.value >= lo.value {
                 hi = p;
                 continue;

@@ -19,6 +19,20 @@ pub trait Objective {
         let _ = (x, v, hv);
         false
     }
+
+    /// Preconditioner `z = P(x)⁻¹ r` with `P(x)` symmetric positive definite, `P ≈ ∇²f(x)` at
+    /// the current iterate `x`; returns false when the objective has none. L-BFGS takes
+    /// `H⁰ = P⁻¹` in its two-loop recursion when it is offered.
+    fn precondition(&mut self, x: &[f64], r: &[f64], z: &mut [f64]) -> bool {
+        let _ = (x, r, z);
+        false
+    }
+}
+
+/// A preconditioner that can be attached to an objective (see [`Objective::precondition`]).
+pub trait Preconditioner {
+    /// `z = P(x)⁻¹ r`; false when it cannot be applied at `x` (the solver then goes on without).
+    fn apply(&mut self, x: &[f64], r: &[f64], z: &mut [f64]) -> bool;
 }
 
 impl<T: Objective + ?Sized> Objective for &mut T {
@@ -30,6 +44,9 @@ impl<T: Objective + ?Sized> Objective for &mut T {
     }
     fn hvp(&mut self, x: &[f64], v: &[f64], hv: &mut [f64]) -> bool {
         (**self).hvp(x, v, hv)
+    }
+    fn precondition(&mut self, x: &[f64], r: &[f64], z: &mut [f64]) -> bool {
+        (**self).precondition(x, r, z)
     }
 }
 

@@ -151,6 +151,11 @@ pub struct LineSearchOptions {
     pub c2: f64,
     /// Maximum evaluations per line search (scipy's `maxls`). Default 20.
     pub max_evaluations: usize,
+    /// Hager–Zhang's approximate Wolfe test: a trial whose value is within `flat·|φ(0)|` of
+    /// `φ(0)` (where differences of f are at rounding level and the sufficient-decrease test
+    /// cannot decide) is accepted on the curvature condition alone. Default 1e-11; 0 turns it
+    /// off. Values may then rise by at most this fraction in one step.
+    pub flat: f64,
 }
 
 impl Default for LineSearchOptions {
@@ -159,6 +164,7 @@ impl Default for LineSearchOptions {
             c1: 1e-4,
             c2: 0.9,
             max_evaluations: 20,
+            flat: 1e-11,
         }
     }
 }
@@ -177,6 +183,12 @@ impl LineSearchOptions {
             "line_search.c2",
             self.c2,
             "in (c1, 1)",
+        )?;
+        check(
+            (0.0..1e-3).contains(&self.flat),
+            "line_search.flat",
+            self.flat,
+            "in [0, 1e-3)",
         )?;
         check(
             self.max_evaluations >= 1,

@@ -1,5 +1,7 @@
 //! `elastica energy MESH0 MESH1 [MESH…]`: the H2 path energy of registered frames (one
-//! connectivity), its six terms and the norm of its gradient with respect to all frames.
+//! connectivity), its six terms and the norm of its gradient with respect to all frames and to
+//! the interior frames (all but the first and the last): the optimality measure of a boundary
+//! problem, zero on a geodesic.
 
 use std::fmt;
 use std::path::PathBuf;
@@ -31,7 +33,10 @@ pub(crate) struct Args {
 struct Report {
     energy: f64,
     terms: H2Terms<f64>,
+    /// `‖∂E/∂(q⁰ … q^{N−1})‖₂`.
     gradient_norm: f64,
+    /// `‖∂E/∂(q¹ … q^{N−2})‖₂` (0 for two frames).
+    interior_gradient_norm: f64,
     #[serde(skip)]
     discretization: Discretization,
     #[serde(skip)]
@@ -43,10 +48,18 @@ pub(crate) fn run(args: &Args, output: Output) -> CommandResult {
     let frames: Vec<&[f64]> = sequence.frames.iter().map(|f| f.as_flattened()).collect();
     let result = h2_path_energy(&frames, &sequence.faces, args.coeffs, args.discretization)
         .map_err(|e| locate(e, &args.meshes))?;
+    let norm = |g: &[f64]| g.iter().map(|g| g * g).sum::<f64>().sqrt();
+    let (g, k) = (&result.gradient, frames[0].len());
+    let interior = if g.len() > 2 * k {
+        &g[k..g.len() - k]
+    } else {
+        &[]
+    };
     output.emit(&Report {
         energy: result.energy,
         terms: result.terms,
-        gradient_norm: result.gradient.iter().map(|g| g * g).sum::<f64>().sqrt(),
+        gradient_norm: norm(&result.gradient),
+        interior_gradient_norm: norm(interior),
         discretization: args.discretization,
         n_frames: frames.len(),
     })
@@ -86,6 +99,11 @@ impl fmt::Display for Report {
         for (name, value) in H2Terms::<f64>::NAMES.iter().zip(self.terms.into_array()) {
             writeln!(f, "  {name} {value:.12e}")?;
         }
-        writeln!(f, "  gradient norm {:.12e}", self.gradient_norm)
+        writeln!(f, "  gradient norm {:.12e}", self.gradient_norm)?;
+        writeln!(
+            f,
+            "  interior gradient norm {:.12e}",
+            self.interior_gradient_norm
+        )
     }
 }

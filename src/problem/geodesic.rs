@@ -12,7 +12,8 @@ use serde::{Deserialize, Serialize};
 use crate::energy::latent::{FrameMap, LatentModel};
 use crate::error::Error;
 use crate::problem::path::{Frames, PathEnergy, assemble_frames, lerp, linear_path, resample};
-use crate::problem::solve::{SolveContext, SolverConfig, StageReport, run_stage};
+use crate::problem::precondition::PathPreconditioner;
+use crate::problem::solve::{SolveContext, SolverConfig, StageReport, run_preconditioned_stage};
 
 /// How the interior frames are parameterised.
 #[derive(Clone, Debug)]
@@ -265,7 +266,16 @@ pub fn registered_geodesic<E: PathEnergy>(
             None => problem.initial(),
         };
         let label = format!("geodesic {n_frames} frames");
-        let (x, mut report) = run_stage(&label, &problem, &x0, &config.solver, ctx)?;
+        let preconditioner = match (&param, energy.h2_metric()) {
+            (Parameterization::Vertices, Some(metric)) if config.solver.precondition => {
+                let free = (1..n_frames - 1).collect();
+                let p = PathPreconditioner::new(metric, n_frames, free)?;
+                Some(Box::new(p) as Box<dyn solvers::Preconditioner>)
+            }
+            _ => None,
+        };
+        let (x, mut report) =
+            run_preconditioned_stage(&label, &problem, preconditioner, &x0, &config.solver, ctx)?;
         report.terms.insert("energy".into(), report.objective);
         reports.push(report);
         previous = Some((problem, x));

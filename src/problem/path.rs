@@ -12,6 +12,11 @@ pub trait PathEnergy: Sync {
     fn n_vertices(&self) -> usize;
     /// `E(q⁰, …, q^{N−1})`, a `1 × 1` node.
     fn path_energy<'t, T: Scalar>(&self, frames: &[Var<'t, T>]) -> Var<'t, T>;
+    /// The H2 metric behind the energy, if it is one: its matrix preconditions path problems
+    /// ([`crate::problem::precondition`]).
+    fn h2_metric(&self) -> Option<&crate::energy::h2::H2Metric> {
+        None
+    }
 }
 
 /// Frames of a path as flat row-major `n × 3` coordinate vectors.
@@ -116,5 +121,8 @@ impl PathEnergy for crate::energy::h2::H2Metric {
     }
     fn path_energy<'t, T: Scalar>(&self, frames: &[Var<'t, T>]) -> Var<'t, T> {
         crate::energy::h2::H2Metric::path_energy(self, frames)
+    }
+    fn h2_metric(&self) -> Option<&crate::energy::h2::H2Metric> {
+        Some(self)
     }
 }

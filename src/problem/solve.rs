@@ -12,8 +12,8 @@ use std::time::Instant;
 use autodiff::Function;
 use serde::{Deserialize, Serialize};
 use solvers::{
-    Control, History, IterRecord, MinimizerOptions, Objective, Observer, Observers, Progress,
-    StopCriteria, minimizer_by_name,
+    Control, History, IterRecord, MinimizerOptions, Objective, Observer, Observers, Preconditioner,
+    Progress, StopCriteria, minimizer_by_name,
 };
 
 use crate::error::Error;
@@ -35,6 +35,9 @@ pub struct SolverConfig {
     pub ftol: f64,
     pub max_iterations: usize,
     pub max_evaluations: usize,
+    /// Precondition with the problem's metric matrix where it has one (registered paths of
+    /// vertices under the H2 metric): L-BFGS then starts its recursion from `H⁰ = P⁻¹`.
+    pub precondition: bool,
 }
 
 impl Default for SolverConfig {
@@ -46,6 +49,7 @@ impl Default for SolverConfig {
             ftol: solvers::DEFAULT_FTOL,
             max_iterations: 500,
             max_evaluations: 2000,
+            precondition: true,
         }
     }
 }
@@ -127,6 +131,9 @@ impl<O: Objective> Objective for Recording<O> {
     }
     fn hvp(&mut self, x: &[f64], v: &[f64], hv: &mut [f64]) -> bool {
         self.inner.hvp(x, v, hv)
+    }
+    fn precondition(&mut self, x: &[f64], r: &[f64], z: &mut [f64]) -> bool {
+        self.inner.precondition(x, r, z)
     }
 }
 
@@ -217,6 +224,18 @@ pub fn run_stage<F: Function>(
     config: &SolverConfig,
     ctx: &SolveContext,
 ) -> Result<(Vec<f64>, StageReport), Error> {
+    run_preconditioned_stage(stage, f, None, x0, config, ctx)
+}
+
+/// [`run_stage`] with a preconditioner offered to the solver (when `config.precondition`).
+pub fn run_preconditioned_stage<F: Function>(
+    stage: &str,
+    f: F,
+    preconditioner: Option<Box<dyn Preconditioner>>,
+    x0: &[f64],
+    config: &SolverConfig,
+    ctx: &SolveContext,
+) -> Result<(Vec<f64>, StageReport), Error> {
     let start = Instant::now();
     let x0: Cow<[f64]> = match ctx.store.as_ref().map(|s| s.start(stage, f.dim())) {
         Some(Err(e)) => return Err(e),
@@ -226,8 +245,12 @@ pub fn run_stage<F: Function>(
     };
     let x0 = x0.as_ref();
     let last = Rc::new(RefCell::new(x0.to_vec()));
+    let mut inner = TapeObjective::new(f);
+    if let Some(p) = preconditioner.filter(|_| config.precondition) {
+        inner = inner.with_preconditioner(p);
+    }
     let mut objective = Recording {
-        inner: TapeObjective::new(f),
+        inner,
         last: last.clone(),
     };
     let scale = objective.eval(x0, None).abs();

@@ -1,11 +1,11 @@
 //! The integration tests of the `elastica` crate, one module per area, compiled as one crate
 //! (one link instead of one per file; see the README's development section).
 
-mod common;
 mod basis_io;
 mod cli_bench;
 mod cli_info;
 mod cli_problems;
+mod common;
 mod elastic_distance_geodesic;
 mod elastic_distance_properties;
 mod eval_distances;
@@ -13,6 +13,7 @@ mod geometry_tape;
 mod h2_cli;
 mod h2_derivatives;
 mod h2_fused;
+mod h2_matrix;
 mod h2_properties;
 mod h2_reference;
 mod mesh_geometry;

@@ -31,6 +31,7 @@ mod coefficients;
 mod discretization;
 mod incidence;
 mod kernel;
+mod matrix;
 mod op;
 mod tape;
 
@@ -42,6 +43,7 @@ use serde::Serialize;
 pub use coefficients::{H2Coefficients, H2Terms};
 pub use discretization::Discretization;
 use discretization::Scheme;
+pub use matrix::MetricPattern;
 use op::{Form, Plan};
 
 use crate::error::{Defect, Error, PathPoint};
@@ -185,6 +187,16 @@ impl H2Metric {
         self.inner_product(q, h, h)
     }
 
+    /// The factor `τ` of the path energy `E = τ Σ_s ‖Δ_s‖²_{m_s}` of `n_frames` frames: the
+    /// number of steps (standard) or of frames (reference).
+    pub fn tau(&self, n_frames: usize) -> f64 {
+        if self.discretization.scheme().tau_counts_frames {
+            n_frames as f64
+        } else {
+            n_frames.saturating_sub(1) as f64
+        }
+    }
+
     /// Checks plain frames (row-major `n × 3` each) before a tape is built: at least one frame,
     /// the connectivity's vertex count, finite coordinates, and in `standard` mode no
     /// degenerate face (see [`DEGENERATE_TOL`]) in a frame or a midpoint.
@@ -247,9 +259,8 @@ impl H2Metric {
     /// The path terms, each multiplied by its coefficient and `τ`.
     fn path_parts<'t, T: Scalar>(&self, frames: &[Var<'t, T>]) -> Parts<'t, T> {
         let scheme = self.discretization.scheme();
-        let n = frames.len();
-        assert!(n > 0, "H2 path: no frames");
-        let tau = if scheme.tau_counts_frames { n } else { n - 1 } as f64;
+        assert!(!frames.is_empty(), "H2 path: no frames");
+        let tau = self.tau(frames.len());
         let steps = frames.windows(2).map(|pair| (pair[0], pair[1]));
         let sums = match self.kernel {
             Kernel::Fused => steps

@@ -1,0 +1,182 @@
+//! Metric preconditioning of path problems whose variables are whole frames.
+//!
+//! With every step's metric frozen at one shape, `G`, the path energy
+//! `E = τ Σ_s Δ_sᵀ G Δ_s` has the Hessian `2τ (T ⊗ G)` in the free frames, where
+//! `T = DᵀD` restricted to them (`D` the `(N−1) × N` difference in time): `tridiag(−1, 2, −1)`
+//! between fixed ends, with a diagonal 1 at a free end frame. Each free frame `a` carries its
+//! own `G_a = G_{q_a}` ([`MetricPattern`]), and
+//!
+//! ```text
+//! P⁻¹ = (1/2τ) · (S ⊗ I) · (⊕_a G_a⁻¹) · (S ⊗ I),     S = T^{−1/2}
+//! ```
+//!
+//! is symmetric positive definite, equal to the inverse of `2τ (T ⊗ G)` when all `G_a` are
+//! equal, and costs one sparse Cholesky solve per free frame. `G` behaves like a bilaplacian
+//! (condition number ∝ h⁻⁴ in the edge length h), which is what slows first-order solvers on
+//! fine meshes; `P⁻¹` removes that. The factorisations are formed at the first use and again
+//! whenever a frame has moved by more than [`REFRESH`] times the shape's size since they were.
+
+use std::sync::Arc;
+
+use nalgebra::{DMatrix, SymmetricEigen};
+use rayon::prelude::*;
+use solvers::Preconditioner;
+use solvers::sparse::CholeskyFactor;
+
+use crate::energy::h2::{H2Metric, MetricPattern};
+use crate::error::Error;
+
+/// Refactorise when a coordinate has moved by more than this fraction of the shape's size
+/// (its bounding-box diagonal) since the factorisations were formed.
+pub const REFRESH: f64 = 0.05;
+
+/// The preconditioner of a path of `n_frames` frames whose variables are the frames `free`
+/// (increasing), concatenated.
+pub struct PathPreconditioner {
+    metric: H2Metric,
+    pattern: Arc<MetricPattern>,
+    free: Vec<usize>,
+    /// `S = T^{−1/2}`, `m × m` row-major (`m` free frames).
+    mix: Vec<f64>,
+    /// `1/(2τ)`.
+    scale: f64,
+    factors: Vec<CholeskyFactor>,
+    /// The variables at which `factors` were formed.
+    built_at: Vec<f64>,
+    /// The size of the shape at that point.
+    size: f64,
+    /// `(S ⊗ I) r`, then the frame solves.
+    work: Vec<f64>,
+    /// Factorisations formed so far (for reports and tests).
+    factorisations: usize,
+}
+
+impl PathPreconditioner {
+    /// For `metric`'s path energy of `n_frames` frames with the frames `free` as variables.
+    pub fn new(metric: &H2Metric, n_frames: usize, free: Vec<usize>) -> Result<Self, Error> {
+        if free.is_empty() || free.iter().any(|&a| a >= n_frames) {
+            return Err(Error::BadParameter {
+                name: "preconditioner frames".into(),
+                message: format!("{free:?} are not frames of a {n_frames}-frame path"),
+            });
+        }
+        Ok(PathPreconditioner {
+            metric: metric.clone(),
+            pattern: metric.matrix_pattern()?,
+            mix: inverse_sqrt(&time_matrix(n_frames, &free)),
+            scale: 0.5 / metric.tau(n_frames).max(1.0),
+            free,
+            factors: Vec::new(),
+            built_at: Vec::new(),
+            size: 0.0,
+            work: Vec::new(),
+            factorisations: 0,
+        })
+    }
+
+    /// How many times the frame matrices were factorised.
+    pub fn factorisations(&self) -> usize {
+        self.factorisations
+    }
+
+    fn frame_len(&self) -> usize {
+        self.pattern.dim()
+    }
+
+    /// Forms the factorisations at `x` unless they are recent enough.
+    fn refresh(&mut self, x: &[f64]) -> Result<(), Error> {
+        let moved = self
+            .built_at
+            .iter()
+            .zip(x)
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        if !self.factors.is_empty() && moved <= REFRESH * self.size {
+            return Ok(());
+        }
+        let k = self.frame_len();
+        let (metric, pattern) = (&self.metric, &self.pattern);
+        self.factors = x
+            .par_chunks_exact(k)
+            .map(|q| pattern.factor(&metric.matrix_values(pattern, q)))
+            .collect::<Result<_, _>>()?;
+        self.built_at = x.to_vec();
+        self.size = diagonal(&x[..k]);
+        self.factorisations += 1;
+        Ok(())
+    }
+
+    /// `out_a = Σ_b S_ab in_b` (frames of `k` values).
+    fn mix_frames(&self, input: &[f64], out: &mut [f64], factor: f64) {
+        let (m, k) = (self.free.len(), self.frame_len());
+        out.par_chunks_exact_mut(k).enumerate().for_each(|(a, oa)| {
+            oa.iter_mut().for_each(|v| *v = 0.0);
+            for b in 0..m {
+                let s = factor * self.mix[a * m + b];
+                for (o, i) in oa.iter_mut().zip(&input[b * k..(b + 1) * k]) {
+                    *o += s * i;
+                }
+            }
+        });
+    }
+}
+
+impl Preconditioner for PathPreconditioner {
+    fn apply(&mut self, x: &[f64], r: &[f64], z: &mut [f64]) -> bool {
+        if x.len() != self.free.len() * self.frame_len() || self.refresh(x).is_err() {
+            return false;
+        }
+        let mut work = std::mem::take(&mut self.work);
+        work.resize(r.len(), 0.0);
+        self.mix_frames(r, &mut work, 1.0);
+        let k = self.frame_len();
+        work.par_chunks_exact_mut(k)
+            .zip(&self.factors)
+            .for_each(|(frame, factor)| factor.solve_in_place(frame));
+        self.mix_frames(&work, z, self.scale);
+        self.work = work;
+        z.iter().all(|v| v.is_finite())
+    }
+}
+
+/// `T = DᵀD` on the frames `free` of an `n_frames`-frame path (`m × m`).
+fn time_matrix(n_frames: usize, free: &[usize]) -> DMatrix<f64> {
+    let m = free.len();
+    DMatrix::from_fn(m, m, |a, b| {
+        let (fa, fb) = (free[a], free[b]);
+        // steps s = (s, s + 1) touching both frames: D_sa D_sb
+        (0..n_frames - 1)
+            .map(|s| {
+                let d = |f: usize| match f {
+                    f if f == s => -1.0,
+                    f if f == s + 1 => 1.0,
+                    _ => 0.0,
+                };
+                d(fa) * d(fb)
+            })
+            .sum()
+    })
+}
+
+/// `T^{−1/2}` of a symmetric positive semi-definite matrix, row-major; eigenvalues below
+/// `10⁻³ λ_max` (a path with no fixed frame is free to translate in time) are raised to it.
+fn inverse_sqrt(t: &DMatrix<f64>) -> Vec<f64> {
+    let eigen = SymmetricEigen::new(t.clone());
+    let top = eigen.eigenvalues.max().max(f64::MIN_POSITIVE);
+    let scales = eigen.eigenvalues.map(|l| l.max(1e-3 * top).sqrt().recip());
+    let s = &eigen.eigenvectors * DMatrix::from_diagonal(&scales) * eigen.eigenvectors.transpose();
+    let m = t.nrows();
+    (0..m * m).map(|i| s[(i / m, i % m)]).collect()
+}
+
+/// The bounding-box diagonal of a frame (row-major `n × 3`).
+fn diagonal(q: &[f64]) -> f64 {
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for p in q.chunks_exact(3) {
+        for c in 0..3 {
+            lo[c] = lo[c].min(p[c]);
+            hi[c] = hi[c].max(p[c]);
+        }
+    }
+    (0..3).map(|c| (hi[c] - lo[c]).powi(2)).sum::<f64>().sqrt()
+}
