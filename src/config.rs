@@ -8,7 +8,7 @@
 //! [h2]                          # the six coefficients (published convention), all required
 //! [varifold]                    # orientation and spatial kernel of the fidelity terms
 //! [geodesic]                    # registered geodesic: time-refinement schedule, solver
-//! [matching]                    # unregistered matching: (sigma, lambda) schedule, frames, solver
+//! [matching]                    # unregistered matching: pre-alignment, (sigma, lambda) schedule, frames, solver
 //! [shooting]                    # geodesic shooting: steps, duration, Gauss-Newton settings
 //! [mean]                        # Karcher mean: frames, (sigma, lambda) schedule, solver
 //! [output]                      # pictures and checkpoints of a run

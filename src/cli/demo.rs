@@ -16,6 +16,7 @@ use elastica::mesh::generators::{Axis, bend, capped_cylinder};
 use elastica::mesh::remesh::decimate;
 use elastica::mesh::{Mesh, write_mesh};
 use elastica::problem::matching::FidelityStage;
+use elastica::problem::prealign::Prealign;
 use elastica::problem::shooting::initial_velocity;
 use serde::Serialize;
 
@@ -80,6 +81,8 @@ impl Setup {
             .map(|&(sigma, lambda)| FidelityStage { sigma, lambda })
             .collect();
         config.matching.frames = self.frames.clone();
+        // The two shapes share a frame, and the shot starts from the source as built.
+        config.matching.prealign = Prealign::None;
         config.shooting.steps = self.shooting_steps;
         config.shooting.duration = 1.5;
         config.shooting.tolerance = 1e-6;

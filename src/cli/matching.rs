@@ -1,8 +1,11 @@
 //! `elastica match SOURCE TARGET --out DIR`: unregistered matching — a path from the source (in
 //! its connectivity) whose last frame approaches the target (any connectivity) under the
 //! varifold fidelity, solved through the multiscale `matching.stages` schedule (rescaled to the
-//! target's size) and then time refinement. Writes the path's frames, `report.json` (with the
-//! fidelity before and after), `energy.svg` and `path.png` (the frames, then the target).
+//! target's size) and then time refinement. The source is first pre-aligned to the target
+//! (`--prealign` / `matching.prealign`: `rigid` by default, `similarity` or `none`), so the frames
+//! are in the target's frame. Writes the path's frames, `report.json` (with the fidelity before
+//! and after, and `prealignment`: the motion `x ↦ s R x + t` found, or null), `energy.svg` and
+//! `path.png` (the frames, then the target).
 
 use std::path::PathBuf;
 
@@ -11,6 +14,7 @@ use elastica::config::Config;
 use elastica::energy::varifold::varifold;
 use elastica::mesh::Mesh;
 use elastica::problem::matching::{MatchResult, match_meshes};
+use elastica::problem::prealign::Prealign;
 use elastica::problem::solve::SolveContext;
 
 use super::config::RunArgs;
@@ -27,14 +31,21 @@ pub(crate) struct Args {
     /// Also free the first frame under a fidelity term to the source.
     #[arg(long)]
     symmetric: bool,
+    /// Pre-alignment of the source to the target: none, rigid (the default of
+    /// `matching.prealign`) or similarity (rigid motion and uniform scale).
+    #[arg(long, value_name = "MODE")]
+    prealign: Option<Prealign>,
     #[command(flatten)]
     run: RunArgs,
 }
 
 pub(crate) fn run(args: &Args, output: Output) -> CommandResult {
-    let config = args
-        .run
-        .resolve(|c| c.matching.symmetric |= args.symmetric)?;
+    let config = args.run.resolve(|c| {
+        c.matching.symmetric |= args.symmetric;
+        if let Some(mode) = args.prealign {
+            c.matching.prealign = mode;
+        }
+    })?;
     let source = read_shape(&args.source, config.discretization)?;
     let target = elastica::mesh::read_mesh(&args.target)?;
     let (dir, resume) = args.run.dir();
@@ -43,7 +54,8 @@ pub(crate) fn run(args: &Args, output: Output) -> CommandResult {
     output.emit(&run.finish(result)?)
 }
 
-/// Matches `source` to `target`; the result's panels end with the target.
+/// Matches `source` to `target`; the result's panels end with the target. The initial fidelity
+/// is that of the path's start, the pre-aligned source.
 pub(crate) fn solve(
     source: &Mesh,
     target: &Mesh,
@@ -55,10 +67,16 @@ pub(crate) fn solve(
         mesh,
         frames,
         reports,
+        prealignment,
     } = match_meshes(source, target, metric, &config.matching(), ctx)?;
     let last = reports.last().expect("matching runs at least one stage");
     let sigma = last.terms["sigma"];
-    let (initial, _) = varifold(source, target, &config.varifold_params(sigma))?;
+    let start = prealignment.map(|p| p.apply_to_mesh(source));
+    let (initial, _) = varifold(
+        start.as_ref().unwrap_or(source),
+        target,
+        &config.varifold_params(sigma),
+    )?;
     let r#final = last.terms["fidelity"];
     let fidelity = Fidelity {
         sigma,
@@ -74,5 +92,9 @@ pub(crate) fn solve(
     let mut result = RunResult::path(path, reports, config)?;
     result.panels.push(target.clone());
     result.fidelity = Some(fidelity);
+    result.extra.insert(
+        "prealignment".to_string(),
+        serde_json::to_value(prealignment).expect("a pre-alignment is plain numbers"),
+    );
     Ok(result)
 }

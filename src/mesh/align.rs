@@ -2,12 +2,13 @@
 //! registered point sets.
 
 use nalgebra::{Matrix3, Vector3};
+use serde::Serialize;
 
 use crate::mesh::types::Mesh;
 use crate::mesh::vec3::{self, Vec3};
 
 /// `x ↦ R x + t` with `R` a rotation (`RᵀR = I`, `det R = +1`).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct RigidMotion {
     /// `R`, row-major.
     pub rotation: [[f64; 3]; 3],

@@ -5,6 +5,10 @@
 //! varifold distance `D` at scale σ. The symmetric variant also frees `q⁰`
 //! and adds `λ·D(q⁰, S)`.
 //!
+//! The source is first moved into the target's frame by a rigid (or similarity) pre-alignment
+//! ([`crate::problem::prealign`], [`MatchingConfig::prealign`]), so the path is solved, and its
+//! frames are returned, in the target's frame.
+//!
 //! A solve runs a multiscale schedule of `(σ, λ)` stages (coarse kernels and
 //! weak fidelity first), optionally on a decimated source first
 //! (multiresolution: solve, subdivide the path, continue), then refines time
@@ -20,6 +24,7 @@ use crate::mesh::Mesh;
 use crate::mesh::geometry::FaceIndex;
 use crate::mesh::remesh::{decimate, subdivide_midpoint};
 use crate::problem::path::{Frames, PathEnergy, assemble_frames, resample};
+use crate::problem::prealign::{Prealign, PrealignOptions, Prealignment, prealign};
 use crate::problem::solve::{SolveContext, SolverConfig, StageReport, run_stage};
 
 /// One `(σ, λ)` stage.
@@ -55,6 +60,10 @@ pub struct MatchingConfig {
     /// decimated to about `faces / 4^levels` faces; after the schedule, the
     /// path is subdivided (midpoint rule) and the last stage repeated, level by level.
     pub multires_levels: usize,
+    /// Pre-alignment of the source to the target before the path is solved: `none`, `rigid`
+    /// (default: `x ↦ R x + t`) or `similarity` (`x ↦ s R x + t`), found by
+    /// [`crate::problem::prealign::prealign`] with the varifold kernels below.
+    pub prealign: Prealign,
     /// Orientation kernel and discretisation of the varifold (σ is set per stage).
     #[serde(skip)]
     pub varifold: Option<VarifoldParams>,
@@ -87,6 +96,7 @@ impl Default for MatchingConfig {
             frames: vec![2, 5],
             symmetric: false,
             multires_levels: 0,
+            prealign: Prealign::Rigid,
             varifold: None,
             solver: SolverConfig::default(),
         }
@@ -212,14 +222,18 @@ impl<E: PathEnergy> Function for Matching<'_, E> {
 }
 
 /// Result of [`match_meshes`]: the path (frames in `mesh`'s connectivity,
-/// which is the source's unless multiresolution changed it) and one report per stage.
+/// which is the source's unless multiresolution changed it, in the target's frame), one report
+/// per stage, and the pre-alignment that moved the source before the path was solved (`None`
+/// for [`Prealign::None`]).
 pub struct MatchResult {
     pub mesh: Mesh,
     pub frames: Frames,
     pub reports: Vec<StageReport>,
+    pub prealignment: Option<Prealignment>,
 }
 
-/// Matches `source` to `target`. `metric` builds the path energy for a
+/// Matches `source` to `target`, after moving the source by the configured pre-alignment
+/// (the symmetric variant's fidelity to the source uses the moved source). `metric` builds the path energy for a
 /// connectivity (it is called again when multiresolution changes it).
 pub fn match_meshes<E, B>(
     source: &Mesh,
@@ -249,6 +263,27 @@ where
         })
         .collect();
     let last_stage = *stages.last().expect("validated: at least one stage");
+
+    let prealignment = match config.prealign {
+        Prealign::None => None,
+        mode => Some(prealign(
+            source,
+            target,
+            &PrealignOptions {
+                similarity: mode == Prealign::Similarity,
+                varifold: base,
+                ..PrealignOptions::default()
+            },
+        )?),
+    };
+    let aligned;
+    let source = match &prealignment {
+        Some(p) => {
+            aligned = p.apply_to_mesh(source);
+            &aligned
+        }
+        None => source,
+    };
 
     // Multiresolution: start on a decimated source.
     let mut mesh = if config.multires_levels > 0 {
@@ -343,5 +378,6 @@ where
         mesh,
         frames: path,
         reports,
+        prealignment,
     })
 }

@@ -5,5 +5,6 @@ pub mod geodesic;
 pub mod matching;
 pub mod mean;
 pub mod path;
+pub mod prealign;
 pub mod shooting;
 pub mod solve;

@@ -1,11 +1,11 @@
 //! The integration tests of the `elastica` crate, one module per area, compiled as one crate
 //! (one link instead of one per file; see the README's development section).
 
-mod common;
 mod basis_io;
 mod cli_bench;
 mod cli_info;
 mod cli_problems;
+mod common;
 mod elastic_distance_geodesic;
 mod elastic_distance_properties;
 mod eval_distances;
@@ -18,6 +18,7 @@ mod h2_reference;
 mod mesh_geometry;
 mod mesh_io;
 mod mesh_topology;
+mod prealign;
 mod problem_geodesic;
 mod problem_mean_matching;
 mod render_png;
