@@ -20,7 +20,9 @@
 //!    `ln s`, with `D` at `σ₀ = coarse_sigma · ρ_T` on decimated copies of both meshes
 //!    (all on the autodiff tape). The start of lowest final distance is kept.
 //! 3. **Refinement.** From the best coarse pose, the same search at the finer
-//!    `σ₁ = fine_sigma · ρ_T`, which locates the surfaces more sharply.
+//!    `σ₁ = fine_sigma · ρ_T`, which locates the surfaces more sharply. When the pose found
+//!    does not lower `D` at `σ₁` on the full meshes below that of the source as given, the
+//!    identity is returned (the source is already as well placed as the search can tell).
 //!
 //! `ρ_T` depends on the target's shape only, not on how it is rotated (unlike its bounding box);
 //! for a standing adult it is about 0.5 m, so the default `σ₀ = ρ_T` is close to the first σ of
@@ -150,14 +152,13 @@ impl PrealignOptions {
                 format!("{} is not a finite number >= 0", self.axis_tolerance),
             );
         }
-        if self.coarse_faces < 4 || self.fine_faces < 4 {
-            return bad(
-                "coarse_faces",
-                format!(
-                    "{} and {} faces: at least 4 are needed",
-                    self.coarse_faces, self.fine_faces
-                ),
-            );
+        for (name, faces) in [
+            ("coarse_faces", self.coarse_faces),
+            ("fine_faces", self.fine_faces),
+        ] {
+            if faces < 4 {
+                return bad(name, format!("{faces}: at least 4 faces are needed"));
+            }
         }
         Ok(())
     }
@@ -271,6 +272,13 @@ pub fn prealign(
         seconds: 0.0,
     };
     found.distance_after = varifold(&found.apply_to_mesh(source), target, &with_sigma(sigma1))?.0;
+    if found.distance_after >= distance_before {
+        // The search ran on decimated meshes: on the full ones, keep the source as given when
+        // it is not improved on.
+        found.motion = RigidMotion::identity();
+        found.scale = 1.0;
+        found.distance_after = distance_before;
+    }
     found.seconds = started.elapsed().as_secs_f64();
     Ok(found)
 }

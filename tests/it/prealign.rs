@@ -59,7 +59,7 @@ fn assert_recovers(found: &Prealignment, truth: &RigidMotion, scale: f64, what: 
         "{what}: scale {} instead of {scale}",
         found.scale
     );
-    assert!(found.distance_after < found.distance_before);
+    assert!(found.distance_after <= found.distance_before);
 }
 
 /// A random rotation by 30°–180° about a uniformly random axis, and a translation of up to
@@ -120,6 +120,25 @@ fn recovers_a_half_turn() {
     let target = moved(&source, &truth, 1.0);
     let found = prealign(&source, &target, &PrealignOptions::default()).unwrap();
     assert_recovers(&found, &truth, 1.0, "half turn");
+}
+
+/// A source already on the target stays there (up to rounding), in both modes.
+#[test]
+fn leaves_an_aligned_source_in_place() {
+    let source = body(1500);
+    for similarity in [false, true] {
+        let options = PrealignOptions {
+            similarity,
+            ..PrealignOptions::default()
+        };
+        let found = prealign(&source, &source, &options).unwrap();
+        let angle = angle_between(&found.motion.rotation, &RigidMotion::identity().rotation);
+        let shift = vec3::norm(found.motion.translation);
+        assert!(
+            angle < 1e-4 && shift < 1e-6 && (found.scale - 1.0).abs() < 1e-6,
+            "similarity {similarity}: {found:?}"
+        );
+    }
 }
 
 /// `similarity` also recovers a uniform scale (the body 12 % larger).
