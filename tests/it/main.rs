@@ -19,6 +19,7 @@ mod h2_reference;
 mod mesh_geometry;
 mod mesh_io;
 mod mesh_topology;
+mod prealign;
 mod problem_geodesic;
 mod problem_mean_matching;
 mod render_png;
