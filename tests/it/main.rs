@@ -20,6 +20,7 @@ mod mesh_geometry;
 mod mesh_io;
 mod mesh_topology;
 mod prealign;
+mod precondition;
 mod problem_geodesic;
 mod problem_mean_matching;
 mod render_png;
