@@ -43,7 +43,9 @@ fn main() {
     group.bench_function("assemble", |b| {
         b.iter(|| black_box(metric.matrix_values(&pattern, &q)))
     });
-    group.bench_function("factor", |b| b.iter(|| black_box(pattern.factor(&values).unwrap())));
+    group.bench_function("factor", |b| {
+        b.iter(|| black_box(pattern.factor(&values).unwrap()))
+    });
     let rhs: Vec<f64> = (0..q.len()).map(|i| (i as f64 * 0.1).sin()).collect();
     group.bench_function("solve", |b| {
         b.iter(|| {

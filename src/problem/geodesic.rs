@@ -223,7 +223,12 @@ impl Default for GeodesicConfig {
     fn default() -> Self {
         GeodesicConfig {
             frames: vec![3, 5, 10],
-            solver: SolverConfig::default(),
+            // With the metric preconditioner the gradient test is reachable: stop on it, not on
+            // a small relative decrease (the interior gradient is the optimality measure).
+            solver: SolverConfig {
+                ftol: 1e-15,
+                ..SolverConfig::default()
+            },
         }
     }
 }
