@@ -288,6 +288,42 @@ mod tests {
         }
     }
 
+    /// `f(x) = 1 + a(x − 1)²` plus a rounding-sized bias `2a` away from `x = 0`: at the exact
+    /// minimiser along the search the value is above `f(0)` by `a` (about 1e-14 relative) while
+    /// the slope is zero. Only the approximate Wolfe test accepts it.
+    #[test]
+    fn approximate_wolfe_accepts_a_step_at_rounding_level() {
+        let a = 1e-14;
+        let search = |flat: f64| {
+            let mut f = FnObjective::new(1, |x: &[f64], g: Option<&mut [f64]>| {
+                if let Some(g) = g {
+                    g[0] = 2.0 * a * (x[0] - 1.0);
+                }
+                let bias = if x[0] == 0.0 { 0.0 } else { 2.0 * a };
+                1.0 + a * (x[0] - 1.0).powi(2) + bias
+            });
+            let options = LineSearchOptions {
+                flat,
+                ..LineSearchOptions::default()
+            };
+            let (x, d) = ([0.0], [2.0 * a]);
+            let mut work = LineSearchWork::new(1);
+            let f0 = 1.0 + a;
+            let slope0 = -4.0 * a * a;
+            strong_wolfe(&mut f, &x, f0, &d, slope0, 0.5 / a, 20, &options, &mut work)
+        };
+        let step = search(1e-11).expect("accepted on curvature");
+        assert!(
+            (step.alpha - 0.5 / a).abs() <= 1e-6 / a,
+            "α = {}",
+            step.alpha
+        );
+        assert!(
+            search(0.0).is_err(),
+            "strong Wolfe alone cannot decide at rounding level"
+        );
+    }
+
     #[test]
     fn cubic_is_exact_on_a_cubic() {
         // φ(α) = α³ − 3α (minimiser at α = 1), sampled at 0 and 2.
