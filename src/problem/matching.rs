@@ -25,7 +25,8 @@ use crate::mesh::geometry::FaceIndex;
 use crate::mesh::remesh::{decimate, subdivide_midpoint};
 use crate::problem::path::{Frames, PathEnergy, assemble_frames, resample};
 use crate::problem::prealign::{Prealign, PrealignOptions, Prealignment, prealign};
-use crate::problem::solve::{SolveContext, SolverConfig, StageReport, run_stage};
+use crate::problem::precondition::PathPreconditioner;
+use crate::problem::solve::{SolveContext, SolverConfig, StageReport, run_preconditioned_stage};
 
 /// One `(σ, λ)` stage.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -98,7 +99,13 @@ impl Default for MatchingConfig {
             multires_levels: 0,
             prealign: Prealign::Rigid,
             varifold: None,
-            solver: SolverConfig::default(),
+            // The metric preconditioner (H⁰ = P⁻¹, P the frozen H2 Hessian) lacks the fidelity's
+            // curvature, which dominates the end frame: on the published deformed-sphere match it
+            // took more evaluations for a worse objective than plain L-BFGS (issue 10 note).
+            solver: SolverConfig {
+                precondition: false,
+                ..SolverConfig::default()
+            },
         }
     }
 }
@@ -331,7 +338,15 @@ where
         };
         let skip = usize::from(!config.symmetric);
         let x0: Vec<f64> = path[skip..].concat();
-        let (x, mut report) = run_stage(&label, &problem, &x0, &config.solver, ctx)?;
+        let preconditioner = match energy.h2_metric() {
+            Some(metric) if config.solver.precondition => {
+                let p = PathPreconditioner::new(metric, n_frames, (skip..n_frames).collect())?;
+                Some(Box::new(p) as Box<dyn solvers::Preconditioner>)
+            }
+            _ => None,
+        };
+        let (x, mut report) =
+            run_preconditioned_stage(&label, &problem, preconditioner, &x0, &config.solver, ctx)?;
         report.terms = problem.terms(&x);
         reports.push(report);
         *path = problem.frames(&x);
