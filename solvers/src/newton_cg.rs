@@ -11,6 +11,8 @@
 //! The trial `x + p` is accepted when `ρ = (f(x) − f(x + p)) / (m(0) − m(p)) > 0.15`; then
 //! `Δ ← ¼‖p‖₂` if ρ < ¼ (of the step, not of Δ, so a rejected interior step is not recomputed),
 //! `Δ ← min(2Δ, 1000)` if ρ > ¾ and p is on the boundary; Δ₀ = 1 (scipy's `trust-ncg` values).
+//! With a preconditioner `P` offered by the objective ([`Objective::precondition`]) the CG runs
+//! on the preconditioned system and the region is `‖p‖_P ≤ Δ`, with `Δ₀ = ‖P⁻¹∇f‖_P`.
 //! Accepted values therefore decrease strictly.
 //!
 //! Hessian-vector products come from [`Objective::hvp`]. Once it returns false, the solve uses
@@ -130,20 +132,26 @@ impl Budget {
     }
 }
 
-/// Buffers of the CG solve: step p, residual `r = ∇f + H p`, direction d and `H d`.
+/// Buffers of the CG solve: step p, residual `r = ∇f + H p`, preconditioned residual
+/// `z = M⁻¹r` (`z = r` without a preconditioner), direction d and `H d`.
 struct Cg {
     p: Vec<f64>,
     r: Vec<f64>,
+    z: Vec<f64>,
     d: Vec<f64>,
     hd: Vec<f64>,
+    /// The objective offered a preconditioner at the last solve.
+    preconditioned: bool,
 }
 
 /// The outcome of a CG solve (the step itself is in `Cg::p`).
 struct ModelStep {
     /// `m(0) − m(p)`.
     decrease: f64,
-    /// `‖p‖₂ = Δ`.
+    /// `‖p‖_M = Δ`.
     on_boundary: bool,
+    /// `‖p‖_M`.
+    length: f64,
 }
 
 /// `τ ≥ 0` with `‖p + τ d‖₂ = Δ` for `‖p‖₂ ≤ Δ`: the positive root of
@@ -163,12 +171,25 @@ impl Cg {
         Self {
             p: vec![0.0; n],
             r: vec![0.0; n],
+            z: vec![0.0; n],
             d: vec![0.0; n],
             hd: vec![0.0; n],
+            preconditioned: false,
         }
     }
 
-    /// Steihaug–Toint CG for `min m(p)` over `‖p‖₂ ≤ Δ` at `x` (`g = ∇f(x) ≠ 0`). Tracks
+    /// `z = M⁻¹r` with the objective's preconditioner at `x`, else `z = r`.
+    fn precondition(&mut self, obj: &mut dyn Objective, x: &[f64]) {
+        self.preconditioned = obj.precondition(x, &self.r, &mut self.z);
+        if !self.preconditioned {
+            self.z.copy_from_slice(&self.r);
+        }
+    }
+
+    /// Steihaug–Toint CG for `min m(p)` over `‖p‖_M ≤ Δ` at `x` (`g = ∇f(x) ≠ 0`), with
+    /// `M = I` or the objective's preconditioner `P` (N&W Algorithm 7.2 on the preconditioned
+    /// system; the M-norms of p and d follow from the recurrences `pᵀMd ← β(pᵀMd + α dᵀMd)`,
+    /// `dᵀMd ← rᵀz + β² dᵀMd`, Conn, Gould & Toint, *Trust-Region Methods*, §7.5.1). Tracks
     /// `m(p) − f` through `m(p + τd) = m(p) + τ rᵀd + ½ τ² dᵀH d`.
     fn solve(
         &mut self,
@@ -179,47 +200,67 @@ impl Cg {
         hessian: &mut Hessian,
         budget: &mut Budget,
     ) -> Result<ModelStep, StopReason> {
-        let Cg { p, r, d, hd } = self;
-        p.fill(0.0);
-        r.copy_from_slice(g);
-        for (di, gi) in d.iter_mut().zip(g) {
-            *di = -gi;
+        self.p.fill(0.0);
+        self.r.copy_from_slice(g);
+        self.precondition(obj, x);
+        for (di, zi) in self.d.iter_mut().zip(&self.z) {
+            *di = -zi;
         }
-        let mut rr = dot(r, r);
+        let mut rz = dot(&self.r, &self.z);
+        let rr = dot(&self.r, &self.r);
         let tolerance = rr.sqrt().sqrt().min(0.5) * rr.sqrt();
+        let (mut pp, mut pd, mut dd) = (0.0, 0.0, rz);
         let mut model = 0.0;
         for _ in 0..g.len() {
-            hessian.product(obj, x, g, d, hd, budget)?;
-            let curvature = dot(d, hd);
-            let rd = dot(r, d);
-            let (pp, pd, dd) = (dot(p, p), dot(p, d), dot(d, d));
-            let alpha = rr / curvature;
+            hessian.product(obj, x, g, &self.d, &mut self.hd, budget)?;
+            let curvature = dot(&self.d, &self.hd);
+            let rd = dot(&self.r, &self.d);
+            let alpha = rz / curvature;
             if curvature <= 0.0 || pp + alpha * (2.0 * pd + alpha * dd) >= radius * radius {
                 let tau = to_boundary(pp, pd, dd, radius);
-                axpy(tau, d, p);
+                axpy(tau, &self.d, &mut self.p);
                 model += tau * rd + 0.5 * tau * tau * curvature;
                 return Ok(ModelStep {
                     decrease: -model,
                     on_boundary: true,
+                    length: radius,
                 });
             }
-            axpy(alpha, d, p);
+            axpy(alpha, &self.d, &mut self.p);
             model += alpha * rd + 0.5 * alpha * alpha * curvature;
-            axpy(alpha, hd, r);
-            let rr_next = dot(r, r);
-            if rr_next.sqrt() <= tolerance {
+            pp += alpha * (2.0 * pd + alpha * dd);
+            axpy(alpha, &self.hd, &mut self.r);
+            if norm2(&self.r) <= tolerance {
                 break;
             }
-            let beta = rr_next / rr;
-            rr = rr_next;
-            for (di, ri) in d.iter_mut().zip(r.iter()) {
-                *di = beta * *di - ri;
+            self.precondition(obj, x);
+            let rz_next = dot(&self.r, &self.z);
+            let beta = rz_next / rz;
+            rz = rz_next;
+            pd = beta * (pd + alpha * dd);
+            dd = rz + beta * beta * dd;
+            for (di, zi) in self.d.iter_mut().zip(&self.z) {
+                *di = beta * *di - zi;
             }
         }
         Ok(ModelStep {
             decrease: -model,
             on_boundary: false,
+            length: pp.sqrt(),
         })
+    }
+
+    /// `Δ₀`: `‖M⁻¹g‖_M = √(gᵀM⁻¹g)` (the preconditioned steepest-descent step) with a
+    /// preconditioner, else [`INITIAL_RADIUS`].
+    fn initial_radius(&mut self, obj: &mut dyn Objective, x: &[f64], g: &[f64]) -> f64 {
+        self.r.copy_from_slice(g);
+        self.precondition(obj, x);
+        let gz = dot(g, &self.z);
+        if self.preconditioned && gz.is_finite() && gz > 0.0 {
+            gz.sqrt().min(MAX_RADIUS)
+        } else {
+            INITIAL_RADIUS
+        }
     }
 }
 
@@ -271,7 +312,7 @@ impl Minimizer for NewtonCg {
         let mut hessian = Hessian::default();
         let mut trial = vec![0.0; n];
         let mut g_trial = vec![0.0; n];
-        let mut radius = INITIAL_RADIUS;
+        let mut radius = cg.initial_radius(obj, &x, &g);
         // After a rejected trial: whether its f or ∇f was non-finite.
         let mut rejected: Option<bool> = None;
         loop {
@@ -304,7 +345,7 @@ impl Minimizer for NewtonCg {
             };
             let length = norm2(&cg.p);
             if rho < 0.25 {
-                radius = 0.25 * length;
+                radius = 0.25 * step.length;
             } else if rho > 0.75 && step.on_boundary {
                 radius = (2.0 * radius).min(MAX_RADIUS);
             }

@@ -1,6 +1,7 @@
 //! The metric preconditioner of path problems: exact inverse of `2τ (T ⊗ G)` when every free
 //! frame has the same metric, and a registered geodesic on a fine mesh that converges to its
-//! gradient tolerance with it, far sooner than without.
+//! gradient tolerance with it, far sooner than without (L-BFGS with `H⁰ = P⁻¹`, and Newton–CG
+//! with P-preconditioned CG).
 
 use elastica::energy::h2::{Discretization, H2Coefficients, H2Metric};
 use elastica::mesh::generators::{Axis, bend, icosphere};
@@ -67,11 +68,12 @@ fn preconditioned_geodesic_converges_on_a_fine_mesh() {
         Discretization::Standard,
     )
     .unwrap();
-    let solve = |precondition: bool| {
+    let solve = |precondition: bool, name: &str| {
         let config = GeodesicConfig {
             frames: vec![5],
             solver: SolverConfig {
-                ftol: 1e-15,
+                name: name.into(),
+                ftol: if name == "newton-cg" { 0.0 } else { 1e-15 },
                 max_iterations: 300,
                 precondition,
                 ..SolverConfig::default()
@@ -90,8 +92,17 @@ fn preconditioned_geodesic_converges_on_a_fine_mesh() {
         .1
         .remove(0)
     };
-    let with = solve(true);
-    let without = solve(false);
+    let with = solve(true, "lbfgs");
+    let without = solve(false, "lbfgs");
+    // Newton–CG on exact Hessian-vector products, CG preconditioned by the same matrix
+    let newton = solve(true, "newton-cg");
+    assert_eq!(newton.stop_reason, "gradient_tolerance");
+    assert!(
+        newton.iterations < 30,
+        "{} Newton iterations",
+        newton.iterations
+    );
+    assert!((newton.objective - with.objective).abs() <= 1e-9 * with.objective);
     println!(
         "preconditioned: {} iterations ({}), E = {}; plain: {} iterations ({}), E = {}",
         with.iterations,
