@@ -99,13 +99,7 @@ impl Default for MatchingConfig {
             multires_levels: 0,
             prealign: Prealign::Rigid,
             varifold: None,
-            // The metric preconditioner (H⁰ = P⁻¹, P the frozen H2 Hessian) lacks the fidelity's
-            // curvature, which dominates the end frame: on the published deformed-sphere match it
-            // took more evaluations for a worse objective than plain L-BFGS (issue 10 note).
-            solver: SolverConfig {
-                precondition: false,
-                ..SolverConfig::default()
-            },
+            solver: SolverConfig::default(),
         }
     }
 }
@@ -212,6 +206,28 @@ impl<E: PathEnergy> Matching<'_, E> {
         }
         t
     }
+}
+
+/// `Σ_axes vᵀ∇²f v` of the matching objective at `x` along the three unit translations `v` of
+/// its last frame (Hessian-vector products on the tape).
+fn end_translation_curvature<E: PathEnergy>(problem: &Matching<'_, E>, x: &[f64]) -> f64 {
+    let mut objective = crate::objective::TapeObjective::new(problem);
+    let n3 = 3 * problem.energy.n_vertices();
+    let last = x.len() - n3;
+    let (mut v, mut hv) = (vec![0.0; x.len()], vec![0.0; x.len()]);
+    (0..3)
+        .map(|axis| {
+            v.iter_mut().enumerate().for_each(|(i, vi)| {
+                *vi = if i >= last && (i - last) % 3 == axis {
+                    1.0
+                } else {
+                    0.0
+                };
+            });
+            solvers::Objective::hvp(&mut objective, x, &v, &mut hv);
+            v.iter().zip(&hv).map(|(a, b)| a * b).sum::<f64>()
+        })
+        .sum()
 }
 
 impl<E: PathEnergy> Function for Matching<'_, E> {
@@ -338,9 +354,13 @@ where
         };
         let skip = usize::from(!config.symmetric);
         let x0: Vec<f64> = path[skip..].concat();
+        // Only a single free frame: with more, the fidelity's curvature on the last one breaks
+        // the time structure the preconditioner assumes (measured worse, see the issue 10 note).
         let preconditioner = match energy.h2_metric() {
-            Some(metric) if config.solver.precondition => {
+            Some(metric) if config.solver.precondition && n_frames - skip == 1 => {
                 let p = PathPreconditioner::new(metric, n_frames, (skip..n_frames).collect())?;
+                let end = &x0[x0.len() - 3 * mesh.n_vertices()..];
+                let p = p.with_end_curvature(end_translation_curvature(&problem, &x0), end)?;
                 Some(Box::new(p) as Box<dyn solvers::Preconditioner>)
             }
             _ => None,

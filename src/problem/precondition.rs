@@ -34,6 +34,9 @@ pub const REFRESH: f64 = 0.05;
 /// (increasing), concatenated.
 pub struct PathPreconditioner {
     metric: H2Metric,
+    /// The metric of the last free frame when it differs (see
+    /// [`PathPreconditioner::with_end_curvature`]).
+    end: Option<H2Metric>,
     pattern: Arc<MetricPattern>,
     free: Vec<usize>,
     /// `S = T^{−1/2}`, `m × m` row-major (`m` free frames).
@@ -62,6 +65,7 @@ impl PathPreconditioner {
         }
         Ok(PathPreconditioner {
             metric: metric.clone(),
+            end: None,
             pattern: metric.matrix_pattern()?,
             mix: inverse_sqrt(&time_matrix(n_frames, &free)),
             scale: 0.5 / metric.tau(n_frames).max(1.0),
@@ -72,6 +76,39 @@ impl PathPreconditioner {
             work: Vec::new(),
             factorisations: 0,
         })
+    }
+
+    /// Adds the curvature of a fidelity term on the last free frame (whose value at the shape
+    /// `q_end` is measured along the three unit translations of that frame: `curvature` is the
+    /// sum of `vᵀ∇²f v` over them). Translations are where the H2 metric is weakest (only its
+    /// a0 term sees them), and a fidelity term is strongest; the last frame's metric then takes
+    /// `a0' = a0 · max(1, curvature / (2τ Σ vᵀG v))`, so that `P` has the objective's curvature
+    /// along them. Without an a0 term (a0 = 0) nothing is added.
+    pub fn with_end_curvature(mut self, curvature: f64, q_end: &[f64]) -> Result<Self, Error> {
+        let c = self.metric.coefficients();
+        let values = self.metric.matrix_values(&self.pattern, q_end);
+        let mut along = 0.0;
+        let (mut v, mut gv) = (vec![0.0; q_end.len()], vec![0.0; q_end.len()]);
+        for axis in 0..3 {
+            v.iter_mut()
+                .enumerate()
+                .for_each(|(i, x)| *x = if i % 3 == axis { 1.0 } else { 0.0 });
+            self.pattern.multiply(&values, &v, &mut gv);
+            along += v.iter().zip(&gv).map(|(a, b)| a * b).sum::<f64>();
+        }
+        let ratio = curvature * self.scale / along;
+        if c.a0 > 0.0 && ratio.is_finite() && ratio > 1.0 {
+            let coefficients = crate::energy::h2::H2Coefficients {
+                a0: c.a0 * ratio,
+                ..c
+            };
+            self.end = Some(H2Metric::with_index(
+                self.metric.index().clone(),
+                coefficients,
+                self.metric.discretization(),
+            )?);
+        }
+        Ok(self)
     }
 
     /// How many times the frame matrices were factorised.
@@ -93,11 +130,16 @@ impl PathPreconditioner {
         if !self.factors.is_empty() && moved <= REFRESH * self.size {
             return Ok(());
         }
-        let k = self.frame_len();
-        let (metric, pattern) = (&self.metric, &self.pattern);
+        let (k, m) = (self.frame_len(), self.free.len());
+        let pattern = &self.pattern;
+        let metric = |a: usize| match &self.end {
+            Some(end) if a + 1 == m => end,
+            _ => &self.metric,
+        };
         self.factors = x
             .par_chunks_exact(k)
-            .map(|q| pattern.factor(&metric.matrix_values(pattern, q)))
+            .enumerate()
+            .map(|(a, q)| pattern.factor(&metric(a).matrix_values(pattern, q)))
             .collect::<Result<_, _>>()?;
         self.built_at = x.to_vec();
         self.size = diagonal(&x[..k]);

@@ -248,7 +248,8 @@ impl H2Metric {
             }
             next += k;
         }
-        if on.a0 {
+        // a0 fills only the diagonal, which every pattern holds: this metric's own flag decides
+        if self.plan.on().a0 {
             for (diagonal, &area) in values.chunks_exact_mut(3).zip(&areas) {
                 diagonal.iter_mut().for_each(|x| *x += c.a0 * area);
             }
