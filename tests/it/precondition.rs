@@ -122,3 +122,71 @@ fn preconditioned_geodesic_converges_on_a_fine_mesh() {
         with.iterations
     );
 }
+
+/// The multiscale stages of a match (one free frame) converge with the preconditioner (with
+/// the fidelity's translation curvature on the end frame) in fewer iterations than without, to
+/// an objective no worse.
+#[test]
+fn preconditioned_matching_stages_converge_sooner() {
+    use elastica::mesh::generators::relabel;
+    use elastica::mesh::remesh::{decimate, subdivide_midpoint};
+    use elastica::problem::matching::{FidelityStage, MatchingConfig, match_meshes};
+    use elastica::problem::prealign::Prealign;
+
+    let source = icosphere(3, 1.0);
+    let target = relabel(
+        &decimate(&subdivide_midpoint(&bend(&source, Axis::X, 0.8)).mesh, 1500),
+        3,
+    )
+    .mesh;
+    let metric = |mesh: &elastica::mesh::Mesh| {
+        H2Metric::new(
+            &mesh.faces,
+            mesh.n_vertices(),
+            DEFAULTS,
+            Discretization::Standard,
+        )
+    };
+    let run = |precondition: bool| {
+        let config = MatchingConfig {
+            stages: [(0.4, 1e3), (0.2, 1e5)]
+                .map(|(sigma, lambda)| FidelityStage { sigma, lambda })
+                .to_vec(),
+            frames: vec![2],
+            prealign: Prealign::None,
+            solver: SolverConfig {
+                max_iterations: 400,
+                precondition,
+                ..SolverConfig::default()
+            },
+            ..MatchingConfig::default()
+        };
+        match_meshes(&source, &target, metric, &config, &SolveContext::default())
+            .unwrap()
+            .reports
+    };
+    let (with, without) = (run(true), run(false));
+    for (w, o) in with.iter().zip(&without) {
+        println!(
+            "{}: preconditioned {} it. ({}, {}), plain {} it. ({}, {})",
+            w.stage,
+            w.iterations,
+            w.stop_reason,
+            w.objective,
+            o.iterations,
+            o.stop_reason,
+            o.objective
+        );
+        assert!(w.converged, "{}: {}", w.stage, w.stop_reason);
+        assert!(w.objective <= o.objective * (1.0 + 1e-6), "{}", w.stage);
+    }
+    let total = |r: &[elastica::problem::solve::StageReport]| -> usize {
+        r.iter().map(|s| s.iterations).sum()
+    };
+    assert!(
+        total(&with) < total(&without),
+        "{} vs {}",
+        total(&with),
+        total(&without)
+    );
+}
