@@ -127,10 +127,22 @@ impl PathPreconditioner {
             .iter()
             .zip(x)
             .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-        if !self.factors.is_empty() && moved <= REFRESH * self.size {
-            return Ok(());
+        if !self.built_at.is_empty() && moved <= REFRESH * self.size {
+            // recent enough: the factors, or the failure to form them (not retried every call)
+            return if self.factors.is_empty() {
+                Err(Error::BadParameter {
+                    name: "preconditioner".into(),
+                    message: "no factorisation near this point".into(),
+                })
+            } else {
+                Ok(())
+            };
         }
-        let (k, m) = (self.frame_len(), self.free.len());
+        let k = self.frame_len();
+        self.built_at = x.to_vec();
+        self.size = diagonal(&x[..k]);
+        self.factors = Vec::new();
+        let m = self.free.len();
         let pattern = &self.pattern;
         let metric = |a: usize| match &self.end {
             Some(end) if a + 1 == m => end,
@@ -141,8 +153,6 @@ impl PathPreconditioner {
             .enumerate()
             .map(|(a, q)| pattern.factor(&metric(a).matrix_values(pattern, q)))
             .collect::<Result<_, _>>()?;
-        self.built_at = x.to_vec();
-        self.size = diagonal(&x[..k]);
         self.factorisations += 1;
         Ok(())
     }

@@ -39,10 +39,9 @@ pub struct MetricPattern {
     /// `(row, col)` of every listed entry, `row ≥ col`, in assembly order: the `3n` diagonal
     /// entries, then (first-order terms) 45 per face, then (a2) the star products per vertex.
     entries: Vec<(usize, usize)>,
-    /// Laplacian rows: `stars[star_offsets[v]..star_offsets[v + 1]]` are the vertices `u` with
-    /// `L_vu` in the pattern, increasing.
+    /// Laplacian rows: slots `star_offsets[v]..star_offsets[v + 1]` hold `L_vu` for the
+    /// vertices `u` of the star of `v`, increasing.
     star_offsets: Vec<usize>,
-    stars: Vec<usize>,
     /// For face `f` and corners `(b, a)`, the slot of `L_{v_b v_a}`: `laplacian_slots[9f + 3b + a]`.
     laplacian_slots: Vec<usize>,
     on: H2Terms<bool>,
@@ -102,7 +101,6 @@ impl MetricPattern {
             corners,
             entries,
             star_offsets,
-            stars,
             laplacian_slots,
             on,
             symmetric,
@@ -195,7 +193,7 @@ impl H2Metric {
         let point = |v: usize| -> V3<f64> { [q[3 * v], q[3 * v + 1], q[3 * v + 2]] };
         let (share, offset) = vertex_area_rule(scheme.vertex_areas);
         let mut areas = vec![offset; n];
-        let mut lap = vec![0.0; pattern.stars.len()];
+        let mut lap = vec![0.0; *pattern.star_offsets.last().expect("n + 1 offsets")];
         let masked = |on: bool, c: f64| if on { c } else { 0.0 };
         let weights = FirstOrderWeights::new([
             masked(on.a1, c.a1),
