@@ -8,6 +8,9 @@
 //!   (`lbfgsb`, feature `lbfgsb`), `ArgminLbfgs` / `ArgminCg` (`argmin-lbfgs`, `argmin-cg`,
 //!   feature `argmin`, on by default); and the second-order [`NewtonCg`] (`newton-cg`,
 //!   trust-region Newton with Steihaug–Toint CG on Hessian-vector products).
+//! - [`SparseNewton`]: line-search Newton on an exact sparse Hessian ([`HessianObjective`]),
+//!   sparse Cholesky with a Levenberg shift; not constructible by name (it needs the Hessian).
+//! - Sparse linear algebra ([`sparse`]): Cholesky on a symmetric pattern, LU on a general one.
 //! - Least squares behind [`LeastSquaresMinimizer`]: [`GaussNewton`], [`LevenbergMarquardt`]
 //!   (dense Cholesky or matrix-free CGLS).
 //! - [`Observer`]s see every iteration and may stop the solve; every solve returns a [`Report`]
@@ -31,6 +34,7 @@ mod gradient_descent;
 mod lbfgs;
 pub mod line_search;
 mod minimizer;
+mod newton;
 mod newton_cg;
 mod objective;
 mod observer;
@@ -53,6 +57,7 @@ pub use lbfgs::Lbfgs;
 #[cfg(feature = "lbfgsb")]
 pub use lbfgsb::Lbfgsb;
 pub use minimizer::{MINIMIZER_NAMES, Minimizer, MinimizerError, minimizer_by_name};
+pub use newton::{HessianObjective, SparseNewton};
 pub use newton_cg::NewtonCg;
 pub use objective::{FnObjective, LeastSquares, LeastSquaresObjective, Objective, Preconditioner};
 pub use observer::{

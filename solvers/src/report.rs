@@ -22,11 +22,14 @@ pub enum StopReason {
     NonFinite,
     /// The observer asked to stop.
     UserStop,
+    /// No diagonal shift up to the largest tried made the Newton system solvable with a descent
+    /// direction (sparse Newton); the report holds the last iterate.
+    SingularSystem,
 }
 
 impl StopReason {
     /// Every reason, in declaration order.
-    pub const ALL: [StopReason; 8] = [
+    pub const ALL: [StopReason; 9] = [
         StopReason::GradientTolerance,
         StopReason::RelativeDecrease,
         StopReason::StepTolerance,
@@ -35,6 +38,7 @@ impl StopReason {
         StopReason::LineSearchFailed,
         StopReason::NonFinite,
         StopReason::UserStop,
+        StopReason::SingularSystem,
     ];
 
     /// Stable snake_case name for machine-readable output (JSON reports).
@@ -48,6 +52,7 @@ impl StopReason {
             StopReason::LineSearchFailed => "line_search_failed",
             StopReason::NonFinite => "non_finite",
             StopReason::UserStop => "user_stop",
+            StopReason::SingularSystem => "singular_system",
         }
     }
 
@@ -73,6 +78,9 @@ impl fmt::Display for StopReason {
             StopReason::LineSearchFailed => "failed: line search found no acceptable step",
             StopReason::NonFinite => "failed: objective returned a non-finite value",
             StopReason::UserStop => "stopped by the observer",
+            StopReason::SingularSystem => {
+                "failed: singular or indefinite Hessian, no shift gave a descent direction"
+            }
         })
     }
 }

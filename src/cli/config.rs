@@ -58,7 +58,8 @@ pub(crate) struct RunArgs {
     /// standard, or reference (the published implementation's conventions).
     #[arg(long)]
     discretization: Option<Discretization>,
-    /// Solver of every optimisation: lbfgs, lbfgsb, gd, newton-cg, argmin-lbfgs or argmin-cg.
+    /// Solver of every optimisation: lbfgs, lbfgsb, gd, newton-cg, argmin-lbfgs, argmin-cg, or
+    /// newton (sparse Newton; registered geodesics only).
     #[arg(long)]
     solver: Option<String>,
     /// No progress spinner.

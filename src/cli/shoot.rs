@@ -1,11 +1,14 @@
 //! `elastica shoot MESH (--velocity VEL.ply | --towards MESH1) --steps N --out DIR`: geodesic
-//! shooting from MESH by discrete geodesic calculus (Gauss–Newton per step).
+//! shooting from MESH by discrete geodesic calculus (sparse Newton per step).
 //!
 //! The initial velocity is either given as a mesh file in MESH's connectivity whose vertex
 //! *positions* are the velocity vectors (per unit time: `--duration 1` moves by it once), or
 //! taken from the registered geodesic MESH → MESH1, which is solved first (and written to
 //! `DIR/geodesic/`): shooting with its initial velocity retraces it for `--duration 1` and
-//! extrapolates beyond MESH1 for longer durations. Writes the shot's frames, `report.json`
+//! extrapolates beyond MESH1 for longer durations. The geodesic's last stage has the shot's
+//! time step (`round(steps / duration) + 1` frames, see [`geodesic_schedule`]): a discrete
+//! step is only well posed up to a length of the order of the mesh's resolution, and a shot
+//! with coarser steps than its geodesic solves a different, often unsolvable, equation. Writes the shot's frames, `report.json`
 //! (geodesic stages, then one entry per shooting step), `energy.svg` and `path.png`.
 
 use std::path::PathBuf;
@@ -53,6 +56,10 @@ pub(crate) fn run(args: &Args, output: Output) -> CommandResult {
     let config = args.run.resolve(|c| {
         c.shooting.steps = args.steps.unwrap_or(c.shooting.steps);
         c.shooting.duration = args.duration.unwrap_or(c.shooting.duration);
+        if args.towards.is_some() {
+            c.geodesic.frames =
+                geodesic_schedule(&c.geodesic.frames, c.shooting.steps, c.shooting.duration);
+        }
     })?;
     let mesh = args.mesh.clone();
     let pair = match (&args.velocity, &args.towards) {
@@ -85,6 +92,20 @@ pub(crate) fn run(args: &Args, output: Output) -> CommandResult {
         });
     }
     output.emit(&run.finish(result)?)
+}
+
+/// The geodesic's frame schedule for a shot of `steps` over `duration`: its last stage has the
+/// shot's time step, `F = round(steps / duration) + 1` frames (at least 2), after the stages of
+/// `schedule` with at most `F / 2` frames.
+pub(crate) fn geodesic_schedule(schedule: &[usize], steps: usize, duration: f64) -> Vec<usize> {
+    let frames = ((steps as f64 / duration).round() as usize + 1).max(2);
+    let mut out: Vec<usize> = schedule
+        .iter()
+        .copied()
+        .filter(|&f| f <= frames / 2)
+        .collect();
+    out.push(frames);
+    out
 }
 
 /// Shoots from `start` (flat positions with `faces`) with `velocity`; the result's reports are

@@ -22,6 +22,10 @@ pub trait FrameMap: Sync {
         let tape = autodiff::Tape::<f64>::new();
         self.frame(tape.constant(z.len(), 1, z)).value()
     }
+    /// True when `z` is the frame's flat vertex coordinates (the identity map).
+    fn is_vertex_space(&self) -> bool {
+        false
+    }
 }
 
 /// Vertex coordinates are the variables.
@@ -33,6 +37,9 @@ pub struct VertexSpace {
 impl FrameMap for VertexSpace {
     fn dim(&self) -> usize {
         3 * self.n_vertices
+    }
+    fn is_vertex_space(&self) -> bool {
+        true
     }
     fn n_vertices(&self) -> usize {
         self.n_vertices

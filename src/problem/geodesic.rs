@@ -12,8 +12,11 @@ use serde::{Deserialize, Serialize};
 use crate::energy::latent::{FrameMap, LatentModel};
 use crate::error::Error;
 use crate::problem::path::{Frames, PathEnergy, assemble_frames, lerp, linear_path, resample};
+use crate::problem::path_hessian::PathHessian;
 use crate::problem::precondition::PathPreconditioner;
-use crate::problem::solve::{SolveContext, SolverConfig, StageReport, run_preconditioned_stage};
+use crate::problem::solve::{
+    NEWTON, SolveContext, SolverConfig, StageAids, StageReport, run_stage_with,
+};
 
 /// How the interior frames are parameterised.
 #[derive(Clone, Debug)]
@@ -271,16 +274,18 @@ pub fn registered_geodesic<E: PathEnergy>(
             None => problem.initial(),
         };
         let label = format!("geodesic {n_frames} frames");
-        let preconditioner = match (&param, energy.h2_metric()) {
-            (Parameterization::Vertices, Some(metric)) if config.solver.precondition => {
+        let mut aids = StageAids::default();
+        if let (Parameterization::Vertices, Some(metric)) = (&param, energy.h2_metric()) {
+            if config.solver.name == NEWTON {
+                let hessian = PathHessian::new(metric, start, end, n_frames)?;
+                aids.hessian = Some(Box::new(hessian));
+            } else if config.solver.precondition {
                 let free = (1..n_frames - 1).collect();
                 let p = PathPreconditioner::new(metric, n_frames, free)?;
-                Some(Box::new(p) as Box<dyn solvers::Preconditioner>)
+                aids.preconditioner = Some(Box::new(p));
             }
-            _ => None,
-        };
-        let (x, mut report) =
-            run_preconditioned_stage(&label, &problem, preconditioner, &x0, &config.solver, ctx)?;
+        }
+        let (x, mut report) = run_stage_with(&label, &problem, aids, &x0, &config.solver, ctx)?;
         report.terms.insert("energy".into(), report.objective);
         reports.push(report);
         previous = Some((problem, x));

@@ -5,6 +5,7 @@ pub mod geodesic;
 pub mod matching;
 pub mod mean;
 pub mod path;
+pub mod path_hessian;
 pub mod prealign;
 pub mod precondition;
 pub mod shooting;

@@ -6,9 +6,15 @@
 //! `Φ(z^{k+1}) = ∂_b W(z^{k−1}, z^k) + ∂_a W(z^k, z^{k+1}) = 0`: exactly the
 //! Euler–Lagrange equation of the path energy that the boundary problems
 //! minimise, so shooting with a geodesic's initial velocity retraces it.
-//! Each step solves `Φ = 0` by Gauss–Newton (or Levenberg–Marquardt) on
-//! `½|Φ|²`; `J·v` and `Jᵀ·w` (`J = ∂_b ∂_a W`) are second derivatives from
-//! one forward-over-reverse pass on dual numbers each, never finite differences.
+//! Each step solves `Φ = 0` with `J = ∂_b ∂_a W`, never by finite differences:
+//! - `newton` (the default for an H2 energy in vertex space): Newton's method with
+//!   `J` assembled exactly and sparse from the step Hessian
+//!   ([`crate::energy::h2::StepHessian`], its `(a, b)` blocks on the vertex
+//!   2-ring) and a sparse LU (symbolic analysis once per shot), with
+//!   backtracking on `|Φ|`: quadratic convergence, a few iterations per step;
+//! - `gauss-newton` / `levenberg-marquardt` on `½|Φ|²` for any energy and frame
+//!   map (latent codes): `J·v` and `Jᵀ·w` from one forward-over-reverse pass on
+//!   dual numbers each, dense or CGLS.
 //!
 //! Deviation from DESIGN §5, which writes `W(a, b) = ‖b − a‖²_a`: using the
 //! path energy's own step (metric at the midpoint) makes shooting and the
@@ -23,6 +29,12 @@ use solvers::{
     LevenbergMarquardt, LineSearchOptions, StopCriteria,
 };
 
+use std::collections::BTreeMap;
+use std::sync::Arc;
+
+use solvers::sparse::{GeneralPattern, SparseError};
+
+use crate::energy::h2::{H2Metric, PairPattern};
 use crate::energy::latent::FrameMap;
 use crate::error::Error;
 use crate::problem::path::PathEnergy;
@@ -37,7 +49,8 @@ pub struct ShootingConfig {
     /// Length of the time interval covered: `z¹ = z⁰ + h·duration/steps`
     /// (1 reaches `exp(h)`; 2 extrapolates as far again).
     pub duration: f64,
-    /// `gauss-newton` or `levenberg-marquardt`.
+    /// `newton` (sparse LU; an H2 energy in vertex space, else it falls back to
+    /// `gauss-newton`), `gauss-newton` or `levenberg-marquardt`.
     pub solver: String,
     /// Each step stops when `|Φ| ≤ tolerance · |∂_b W(z^{k−1}, z^k)|`.
     pub tolerance: f64,
@@ -58,7 +71,7 @@ impl Default for ShootingConfig {
         ShootingConfig {
             steps: 10,
             duration: 1.0,
-            solver: "gauss-newton".into(),
+            solver: "newton".into(),
             tolerance: 1e-10,
             max_iterations: 50,
             dense_max_n: 2000,
@@ -100,10 +113,16 @@ impl ShootingConfig {
                 ),
             );
         }
-        if !matches!(self.solver.as_str(), "gauss-newton" | "levenberg-marquardt") {
+        if !matches!(
+            self.solver.as_str(),
+            "newton" | "gauss-newton" | "levenberg-marquardt"
+        ) {
             return bad(
                 "solver",
-                format!("{:?} (gauss-newton or levenberg-marquardt)", self.solver),
+                format!(
+                    "{:?} (newton, gauss-newton or levenberg-marquardt)",
+                    self.solver
+                ),
             );
         }
         Ok(())
@@ -249,7 +268,7 @@ pub fn shoot<E: PathEnergy, M: FrameMap>(
         ..LeastSquaresOptions::default()
     };
     let solver: Box<dyn LeastSquaresMinimizer> = match config.solver.as_str() {
-        "gauss-newton" => Box::new(
+        "newton" | "gauss-newton" => Box::new(
             GaussNewton::new(options, LineSearchOptions::default()).map_err(|e| {
                 Error::BadParameter {
                     name: "shooting.solver".into(),
@@ -264,6 +283,10 @@ pub fn shoot<E: PathEnergy, M: FrameMap>(
             })?,
         ),
     };
+    let newton = match (config.solver.as_str(), energy.h2_metric()) {
+        ("newton", Some(metric)) if map.is_vertex_space() => Some(SparseNewtonStep::new(metric)?),
+        _ => None,
+    };
     let mut reports = Vec::new();
     let mut worst: f64 = 0.0;
     for k in 1..config.steps {
@@ -277,55 +300,300 @@ pub fn shoot<E: PathEnergy, M: FrameMap>(
             current: cur.clone(),
             c,
         };
-        let mut history = History::new();
-        let mut stop_small = solvers::FnObserver(|r: &solvers::IterRecord| {
-            // r.value = ½|Φ|²
-            if (2.0 * r.value).sqrt() <= config.tolerance * scale {
-                solvers::Control::Stop
-            } else {
-                solvers::Control::Continue
-            }
-        });
-        let report = {
-            let mut obs = solvers::Observers::new()
-                .with(&mut history)
-                .with(&mut stop_small);
-            solver.minimize(&mut step, &guess, &mut obs)
+        let (x, mut report) = match &newton {
+            Some(newton) => newton.solve(&w, prev, cur, config),
+            None => least_squares_step(&*solver, &mut step, &guess, scale, config),
         };
-        let residual = (2.0 * report.value).sqrt() / scale;
+        let residual = report.terms["relative_residual"];
         worst = worst.max(residual);
-        let mut terms = std::collections::BTreeMap::new();
-        terms.insert("relative_residual".to_string(), residual);
-        reports.push(StageReport {
-            stage: format!("shooting step {k}"),
-            solver: solver.name().to_string(),
-            stop_reason: if residual <= config.tolerance {
-                "residual_tolerance".into()
-            } else {
-                report.stop_reason.as_str().into()
-            },
-            converged: residual <= config.tolerance,
-            iterations: report.iterations,
-            evaluations: report.evaluations,
-            objective: report.value,
-            gradient_norm: report.gradient_norm,
-            terms,
-            seconds: start.elapsed().as_secs_f64(),
-            history: history.values(),
-        });
-        if !report.x.iter().all(|v| v.is_finite()) {
+        report.stage = format!("shooting step {k}");
+        report.seconds = start.elapsed().as_secs_f64();
+        reports.push(report);
+        if !x.iter().all(|v| v.is_finite()) {
             return Err(Error::BadParameter {
                 name: format!("shooting step {k}"),
                 message: "the step diverged (non-finite coordinates)".into(),
             });
         }
-        coords.push(report.x);
+        coords.push(x);
     }
     Ok(Shot {
         coordinates: coords,
         reports,
         worst_residual: worst,
     })
+}
+
+/// One step by a [`LeastSquaresMinimizer`] on `½|Φ|²`, stopped when `|Φ| ≤ tolerance · scale`.
+fn least_squares_step<E: PathEnergy, M: FrameMap>(
+    solver: &dyn LeastSquaresMinimizer,
+    step: &mut Step<'_, '_, E, M>,
+    guess: &[f64],
+    scale: f64,
+    config: &ShootingConfig,
+) -> (Vec<f64>, StageReport) {
+    let mut history = History::new();
+    let mut stop_small = solvers::FnObserver(|r: &solvers::IterRecord| {
+        // r.value = ½|Φ|²
+        if (2.0 * r.value).sqrt() <= config.tolerance * scale {
+            solvers::Control::Stop
+        } else {
+            solvers::Control::Continue
+        }
+    });
+    let report = {
+        let mut obs = solvers::Observers::new()
+            .with(&mut history)
+            .with(&mut stop_small);
+        solver.minimize(step, guess, &mut obs)
+    };
+    let residual = (2.0 * report.value).sqrt() / scale;
+    let converged = residual <= config.tolerance;
+    let stop_reason = if converged {
+        "residual_tolerance".into()
+    } else {
+        report.stop_reason.as_str().into()
+    };
+    let stage = StageReport {
+        stage: String::new(),
+        solver: solver.name().to_string(),
+        stop_reason,
+        converged,
+        iterations: report.iterations,
+        evaluations: report.evaluations,
+        objective: report.value,
+        gradient_norm: report.gradient_norm,
+        terms: BTreeMap::from([("relative_residual".to_string(), residual)]),
+        seconds: 0.0,
+        history: history.values(),
+    };
+    (report.x, stage)
+}
+
+/// Newton's method on `Φ(z) = c + ∂_a W(z^k, z) = 0` with the exact sparse `J = ∂_b ∂_a W`
+/// (the `(a, b)` blocks of the H2 step Hessian, 3 × 3 per vertex pair of the 2-ring) and a
+/// sparse LU whose symbolic analysis is done once per shot. A step `z ← z + t d`, `J d = −Φ`,
+/// halves `t` from 1 until `|Φ|` decreases by the fraction `10⁻⁴ t` (Newton's direction is one
+/// of descent for `½|Φ|²`), so near the solution the full step is taken.
+struct SparseNewtonStep<'m> {
+    metric: &'m H2Metric,
+    pairs: Arc<PairPattern>,
+    pattern: GeneralPattern,
+}
+
+impl<'m> SparseNewtonStep<'m> {
+    fn new(metric: &'m H2Metric) -> Result<Self, Error> {
+        let pairs = metric.pair_pattern();
+        let n = pairs.n_vertices();
+        let mut entries = Vec::with_capacity(9 * pairs.pairs());
+        for u in 0..n {
+            for &w in pairs.row(u) {
+                for k in 0..3 {
+                    for l in 0..3 {
+                        entries.push((3 * u + k, 3 * w as usize + l));
+                    }
+                }
+            }
+        }
+        let pattern = GeneralPattern::new(3 * n, &entries).map_err(sparse_error)?;
+        Ok(SparseNewtonStep {
+            metric,
+            pairs,
+            pattern,
+        })
+    }
+
+    /// The values of `J = ∂_b ∂_a W(a, b)` in the pattern's entry order.
+    fn jacobian(&self, a: &[f64], b: &[f64]) -> Vec<f64> {
+        let hessian = self
+            .metric
+            .step_hessian(&self.pairs, a, b, self.metric.tau(2));
+        hessian
+            .blocks()
+            .iter()
+            .flat_map(|block| (0..9).map(move |kl| block[6 * (kl / 3) + 3 + kl % 3]))
+            .collect()
+    }
+
+    /// Newton iterations from `z` until `|Φ| ≤ tolerance` or `max_iterations`; the reason it
+    /// stopped, and the merit `½|Φ|²` after every iteration appended to `history`.
+    fn newton<E: PathEnergy, M: FrameMap>(
+        &self,
+        step: &mut Step<'_, '_, E, M>,
+        z: &mut Vec<f64>,
+        tolerance: f64,
+        max_iterations: usize,
+        counts: &mut Counts,
+    ) -> &'static str {
+        let n = z.len();
+        let mut r = vec![0.0; n];
+        step.residual(z, &mut r);
+        counts.evaluations += 1;
+        let mut size = norm(&r);
+        counts.history.push(0.5 * size * size);
+        counts.size = size;
+        counts.last = r.iter().fold(0.0, |m: f64, v| m.max(v.abs()));
+        let (mut trial, mut trial_r) = (vec![0.0; n], vec![0.0; n]);
+        for _ in 0..max_iterations {
+            if size <= tolerance {
+                break;
+            }
+            if !size.is_finite() {
+                return "non_finite";
+            }
+            let Ok(factor) = self.pattern.factor(&self.jacobian(&step.current, z)) else {
+                return "singular_system";
+            };
+            let mut d: Vec<f64> = r.iter().map(|v| -v).collect();
+            if factor.solve_in_place(&mut d).is_err() {
+                return "singular_system";
+            }
+            counts.iterations += 1;
+            let mut t = 1.0;
+            let accepted = loop {
+                for ((x, z), d) in trial.iter_mut().zip(z.iter()).zip(&d) {
+                    *x = z + t * d;
+                }
+                step.residual(&trial, &mut trial_r);
+                counts.evaluations += 1;
+                let trial_size = norm(&trial_r);
+                if trial_size.is_finite() && trial_size <= (1.0 - 1e-4 * t) * size {
+                    break Some(trial_size);
+                }
+                t *= 0.5;
+                if t < 1e-10 {
+                    break None;
+                }
+            };
+            let Some(trial_size) = accepted else {
+                return "line_search_failed";
+            };
+            std::mem::swap(z, &mut trial);
+            std::mem::swap(&mut r, &mut trial_r);
+            size = trial_size;
+            counts.history.push(0.5 * size * size);
+            counts.size = size;
+            counts.last = r.iter().fold(0.0, |m: f64, v| m.max(v.abs()));
+        }
+        if size <= tolerance {
+            "residual_tolerance"
+        } else {
+            "max_iterations"
+        }
+    }
+
+    /// Solves the step `z^{k−1} = prev → z^k = cur → z`. When Newton's method from the linear
+    /// extrapolation does not converge within [`CONTINUATION_ITERATIONS`], the step is reached
+    /// by continuation in the previous step's length: `Φ_s(z) = ∂_b W(z^k − s(z^k − z^{k−1}),
+    /// z^k) + ∂_a W(z^k, z) = 0` is solved for `s` growing from 0 (where `z = z^k`) to 1, each
+    /// from the extrapolation of the last two solutions, halving the increment of `s` on a
+    /// failure and doubling it on a success.
+    fn solve<E: PathEnergy, M: FrameMap>(
+        &self,
+        w: &StepEnergy<'_, E, M>,
+        prev: &[f64],
+        cur: &[f64],
+        config: &ShootingConfig,
+    ) -> (Vec<f64>, StageReport) {
+        let velocity: Vec<f64> = cur.iter().zip(prev).map(|(a, b)| a - b).collect();
+        let at =
+            |s: f64| -> Vec<f64> { cur.iter().zip(&velocity).map(|(c, v)| c - s * v).collect() };
+        let mut counts = Counts::default();
+        let (mut done, mut solution) = (0.0f64, cur.to_vec());
+        let mut increment = 1.0f64;
+        let mut continuation = 0;
+        let (z, stop, scale) = loop {
+            let s = (done + increment).min(1.0);
+            let (_, c) = w.gradients(&at(s), cur);
+            let scale = norm(&c).max(f64::MIN_POSITIVE);
+            // the extrapolation of (0, z^k) and (done, solution) to s
+            let ratio = if done > 0.0 { s / done } else { s };
+            let direction: Vec<f64> = if done > 0.0 {
+                solution.iter().zip(cur).map(|(z, c)| z - c).collect()
+            } else {
+                velocity.clone()
+            };
+            let mut z: Vec<f64> = cur
+                .iter()
+                .zip(&direction)
+                .map(|(c, d)| c + ratio * d)
+                .collect();
+            let mut step = Step {
+                w,
+                current: cur.to_vec(),
+                c,
+            };
+            let last = s >= 1.0;
+            let (tolerance, cap) = if last && continuation == 0 {
+                (
+                    config.tolerance,
+                    CONTINUATION_ITERATIONS.min(config.max_iterations),
+                )
+            } else if last {
+                (config.tolerance, config.max_iterations)
+            } else {
+                (CONTINUATION_TOLERANCE, CONTINUATION_ITERATIONS)
+            };
+            let stop = self.newton(&mut step, &mut z, tolerance * scale, cap, &mut counts);
+            if stop == "residual_tolerance" {
+                if last {
+                    break (z, stop, scale);
+                }
+                (done, solution) = (s, z);
+                increment *= 2.0;
+            } else if last && continuation > 0 {
+                break (z, stop, scale);
+            } else {
+                continuation += 1;
+                increment *= 0.5;
+                if increment < MIN_CONTINUATION_INCREMENT {
+                    break (z, stop, scale);
+                }
+            }
+        };
+        let residual = counts.size / scale;
+        let mut terms = BTreeMap::from([("relative_residual".to_string(), residual)]);
+        terms.insert("continuation_failures".to_string(), continuation as f64);
+        let stage = StageReport {
+            stage: String::new(),
+            solver: "newton".into(),
+            converged: stop == "residual_tolerance",
+            stop_reason: stop.into(),
+            iterations: counts.iterations,
+            evaluations: counts.evaluations,
+            objective: 0.5 * counts.size * counts.size,
+            gradient_norm: counts.last,
+            terms,
+            seconds: 0.0,
+            history: counts.history,
+        };
+        (z, stage)
+    }
+}
+
+/// Newton iterations per continuation stage (and for the first, plain attempt).
+const CONTINUATION_ITERATIONS: usize = 10;
+/// Relative residual at which an intermediate continuation stage is taken as solved.
+const CONTINUATION_TOLERANCE: f64 = 1e-6;
+/// The smallest increment of the continuation parameter before the step is given up.
+const MIN_CONTINUATION_INCREMENT: f64 = 1.0 / 1024.0;
+
+/// Work done by [`SparseNewtonStep`] within one step.
+#[derive(Default)]
+struct Counts {
+    iterations: usize,
+    evaluations: usize,
+    history: Vec<f64>,
+    /// `|Φ|` and `‖Φ‖∞` at the last iterate.
+    size: f64,
+    last: f64,
+}
+
+fn sparse_error(e: SparseError) -> Error {
+    Error::BadParameter {
+        name: "shooting jacobian".into(),
+        message: e.to_string(),
+    }
 }
 
 /// The initial velocity (per unit time) of a discrete path with frames at

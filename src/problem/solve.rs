@@ -11,9 +11,10 @@ use std::time::Instant;
 
 use autodiff::Function;
 use serde::{Deserialize, Serialize};
+use solvers::sparse::SymmetricPattern;
 use solvers::{
-    Control, History, IterRecord, MinimizerOptions, Objective, Observer, Observers, Preconditioner,
-    Progress, StopCriteria, minimizer_by_name,
+    Control, HessianObjective, History, IterRecord, MinimizerOptions, Objective, Observer,
+    Observers, Preconditioner, Progress, SparseNewton, StopCriteria, minimizer_by_name,
 };
 
 use crate::error::Error;
@@ -24,7 +25,9 @@ use crate::objective::TapeObjective;
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SolverConfig {
-    /// `lbfgs`, `lbfgsb`, `gd`, `newton-cg`, `argmin-lbfgs` or `argmin-cg`.
+    /// `lbfgs`, `lbfgsb`, `gd`, `newton-cg`, `argmin-lbfgs`, `argmin-cg`, or `newton` (sparse
+    /// Newton on the exact Hessian, for the problems that assemble one: registered geodesics
+    /// in vertex space under the H2 metric).
     pub name: String,
     /// L-BFGS memory.
     pub memory: usize,
@@ -206,12 +209,59 @@ impl SolverConfig {
 
     /// Checks the name and the ranges.
     pub fn validate(&self) -> Result<(), Error> {
-        minimizer_by_name(&self.name, self.options(1.0))
-            .map(|_| ())
-            .map_err(|e| Error::BadParameter {
-                name: "solver".into(),
-                message: e.to_string(),
-            })
+        let checked = if self.name == NEWTON {
+            SparseNewton::new(self.options(1.0)).map(|_| ())
+        } else {
+            minimizer_by_name(&self.name, self.options(1.0)).map(|_| ())
+        };
+        checked.map_err(|e| Error::BadParameter {
+            name: "solver".into(),
+            message: e.to_string(),
+        })
+    }
+}
+
+/// The solver name of [`SparseNewton`], which needs the problem's [`ExactHessian`].
+pub const NEWTON: &str = "newton";
+
+/// The exact Hessian of a stage's objective on a fixed sparse pattern.
+pub trait ExactHessian {
+    /// The lower-triangle pattern (with every diagonal entry).
+    fn pattern(&self) -> &SymmetricPattern;
+    /// `∇²f(x)` in the order of the pattern's entries; false when it is not available at `x`.
+    fn values(&mut self, x: &[f64], values: &mut [f64]) -> bool;
+}
+
+/// What a problem offers a stage's solver beyond value and gradient.
+#[derive(Default)]
+pub struct StageAids<'a> {
+    /// `P⁻¹ ≈ (∇²f)⁻¹`, used when `config.precondition`.
+    pub preconditioner: Option<Box<dyn Preconditioner>>,
+    /// The exact Hessian, needed by the `newton` solver.
+    pub hessian: Option<Box<dyn ExactHessian + 'a>>,
+}
+
+/// An objective with an [`ExactHessian`] beside it.
+struct WithHessian<'h, O> {
+    objective: O,
+    hessian: Box<dyn ExactHessian + 'h>,
+}
+
+impl<O: Objective> Objective for WithHessian<'_, O> {
+    fn dim(&self) -> usize {
+        self.objective.dim()
+    }
+    fn eval(&mut self, x: &[f64], grad: Option<&mut [f64]>) -> f64 {
+        self.objective.eval(x, grad)
+    }
+}
+
+impl<O: Objective> HessianObjective for WithHessian<'_, O> {
+    fn hessian_pattern(&self) -> &SymmetricPattern {
+        self.hessian.pattern()
+    }
+    fn hessian_values(&mut self, x: &[f64], values: &mut [f64]) -> bool {
+        self.hessian.values(x, values)
     }
 }
 
@@ -236,6 +286,26 @@ pub fn run_preconditioned_stage<F: Function>(
     config: &SolverConfig,
     ctx: &SolveContext,
 ) -> Result<(Vec<f64>, StageReport), Error> {
+    let aids = StageAids {
+        preconditioner,
+        hessian: None,
+    };
+    run_stage_with(stage, f, aids, x0, config, ctx)
+}
+
+/// [`run_stage`] with the problem's [`StageAids`]: the `newton` solver needs its Hessian.
+pub fn run_stage_with<F: Function>(
+    stage: &str,
+    f: F,
+    aids: StageAids<'_>,
+    x0: &[f64],
+    config: &SolverConfig,
+    ctx: &SolveContext,
+) -> Result<(Vec<f64>, StageReport), Error> {
+    let StageAids {
+        preconditioner,
+        hessian,
+    } = aids;
     let start = Instant::now();
     let x0: Cow<[f64]> = match ctx.store.as_ref().map(|s| s.start(stage, f.dim())) {
         Some(Err(e)) => return Err(e),
@@ -260,12 +330,30 @@ pub fn run_preconditioned_stage<F: Function>(
             message: "the objective is not finite at the starting point".into(),
         });
     }
-    let solver = minimizer_by_name(&config.name, config.options(scale)).map_err(|e| {
-        Error::BadParameter {
-            name: "solver".into(),
-            message: e.to_string(),
+    let bad_solver = |message: String| Error::BadParameter {
+        name: "solver".into(),
+        message,
+    };
+    let newton = match (config.name == NEWTON, hessian) {
+        (false, _) => None,
+        (true, Some(hessian)) => Some((
+            SparseNewton::new(config.options(scale)).map_err(|e| bad_solver(e.to_string()))?,
+            hessian,
+        )),
+        (true, None) => {
+            return Err(bad_solver(format!(
+                "{NEWTON} needs an exact sparse Hessian, which stage {stage} does not assemble \
+                 (registered geodesics in vertex space under the H2 metric do)"
+            )));
         }
-    })?;
+    };
+    let solver = match newton {
+        Some(_) => None,
+        None => Some(
+            minimizer_by_name(&config.name, config.options(scale))
+                .map_err(|e| bad_solver(e.to_string()))?,
+        ),
+    };
     let mut history = History::new();
     let mut progress = ctx.progress.then(|| Progress::new(stage));
     let mut writer = ctx.checkpoint.clone().map(|checkpoint| CheckpointWriter {
@@ -281,7 +369,17 @@ pub fn run_preconditioned_stage<F: Function>(
         if let Some(w) = writer.as_mut() {
             observers = observers.with(w);
         }
-        solver.minimize(&mut objective, x0, &mut observers)
+        match (&solver, newton) {
+            (Some(solver), _) => solver.minimize(&mut objective, x0, &mut observers),
+            (None, Some((newton, hessian))) => {
+                let mut with = WithHessian {
+                    objective: &mut objective,
+                    hessian,
+                };
+                newton.minimize(&mut with, x0, &mut observers)
+            }
+            (None, None) => unreachable!("a stage has a solver"),
+        }
     };
     if let Some(e) = writer.and_then(|w| w.error) {
         return Err(e);
@@ -290,7 +388,7 @@ pub fn run_preconditioned_stage<F: Function>(
         report.x.clone(),
         StageReport {
             stage: stage.to_string(),
-            solver: solver.name().to_string(),
+            solver: solver.as_ref().map_or(NEWTON, |s| s.name()).to_string(),
             stop_reason: report.stop_reason.as_str().to_string(),
             converged: report.stop_reason.is_converged(),
             iterations: report.iterations,

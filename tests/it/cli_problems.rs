@@ -203,9 +203,9 @@ fn config_defaults_round_trip_and_bad_keys_are_named() {
 
     let message = geodesic_error(&["--coeffs", "1,1,-5,1,1,1"]);
     assert!(message.contains("h2.b1"), "{message}");
-    let message = geodesic_error(&["--solver", "newton"]);
+    let message = geodesic_error(&["--solver", "newtonian"]);
     assert!(
-        message.contains("solver") && message.contains("newton"),
+        message.contains("solver") && message.contains("newtonian"),
         "{message}"
     );
 }
@@ -295,9 +295,18 @@ fn shoot_with_a_velocity_file_and_towards_a_mesh() {
         "the stretch did not lengthen the sphere (top at {top})"
     );
 
+    // the geodesic's last stage has the shot's time step: 3 steps, 4 frames
     let (_, out) = f.run(&["shoot", &a, "--towards", &b], "towards", "fast.toml");
     assert_run_files(&out, &out, 4, 42);
-    assert!(out.join("geodesic/frame_004.ply").exists());
+    assert!(out.join("geodesic/frame_003.ply").exists());
+    assert!(!out.join("geodesic/frame_004.ply").exists());
+    let shot = read_mesh(out.join("frame_003.ply")).unwrap();
+    let end = read_mesh(&b).unwrap();
+    let err = elastica::problem::path::relative_rms(&shot.positions_flat(), &end.positions_flat());
+    assert!(
+        err < 1e-3,
+        "the shot ends {err:e} (relative RMS) from MESH1"
+    );
 }
 
 #[test]

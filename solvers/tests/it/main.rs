@@ -3,5 +3,6 @@
 mod lbfgsb;
 mod least_squares;
 mod newton_cg;
+mod sparse_newton;
 mod stopping;
 mod unconstrained;

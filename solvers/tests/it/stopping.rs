@@ -313,6 +313,8 @@ fn stop_reason_names_are_distinct() {
     let names: std::collections::HashSet<_> = StopReason::ALL.iter().map(|r| r.as_str()).collect();
     assert_eq!(names.len(), StopReason::ALL.len());
     assert_eq!(StopReason::NonFinite.as_str(), "non_finite");
+    assert_eq!(StopReason::SingularSystem.as_str(), "singular_system");
+    assert!(!StopReason::SingularSystem.is_converged());
     assert!(
         StopReason::GradientTolerance
             .to_string()

@@ -29,6 +29,7 @@
 
 mod coefficients;
 mod discretization;
+mod hessian;
 mod incidence;
 mod kernel;
 mod matrix;
@@ -43,6 +44,7 @@ use serde::Serialize;
 pub use coefficients::{H2Coefficients, H2Terms};
 pub use discretization::Discretization;
 use discretization::Scheme;
+pub use hessian::{PairPattern, StepHessian};
 pub use matrix::MetricPattern;
 use op::{Form, Plan};
 

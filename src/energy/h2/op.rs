@@ -47,9 +47,9 @@ const VERTEX_BLOCK: usize = 1024;
 /// What the op needs of a metric, built once per connectivity.
 #[derive(Clone, Debug)]
 pub(super) struct Plan {
-    corners: [Arc<[u32]>; 3],
-    incidence: Incidence,
-    n_vertices: usize,
+    pub corners: [Arc<[u32]>; 3],
+    pub incidence: Incidence,
+    pub n_vertices: usize,
     on: H2Terms<bool>,
 }
 
@@ -68,12 +68,12 @@ impl Plan {
         self.on
     }
 
-    fn n_faces(&self) -> usize {
+    pub fn n_faces(&self) -> usize {
         self.corners[0].len()
     }
 
     /// Whether the vertex-area terms (a0, a2) are on.
-    fn vertex_terms(&self) -> bool {
+    pub fn vertex_terms(&self) -> bool {
         self.on.a0 || self.on.a2
     }
 
@@ -83,7 +83,7 @@ impl Plan {
     }
 
     /// Per face in the forward pass: the site area, then (a2) the corner contributions to `LΔ`.
-    fn face_width(&self) -> usize {
+    pub fn face_width(&self) -> usize {
         if self.on.a2 {
             10
         } else {
@@ -105,14 +105,14 @@ pub(super) enum Form {
 }
 
 /// The constants one op is compiled for: the discretisation's scheme and the form.
-trait Variant: 'static {
+pub(super) trait Variant: 'static {
     const SCHEME: Scheme;
     const FORM: Form;
 }
 
 /// The [`Variant`] of the reference (else standard) discretisation in the step (else tangent)
 /// form.
-struct Config<const REFERENCE: bool, const STEP: bool>;
+pub(super) struct Config<const REFERENCE: bool, const STEP: bool>;
 
 impl<const REFERENCE: bool, const STEP: bool> Variant for Config<REFERENCE, STEP> {
     const SCHEME: Scheme = if REFERENCE {
@@ -143,18 +143,18 @@ pub(super) fn op<T: Scalar>(
 }
 
 /// The edges of one face in the base point, the field and (when it is not the base) the site.
-struct FaceEdges<T> {
-    base: Base<T>,
-    field: Edges<T>,
-    site: Option<Edges<T>>,
+pub(super) struct FaceEdges<T> {
+    pub base: Base<T>,
+    pub field: Edges<T>,
+    pub site: Option<Edges<T>>,
 }
 
 /// The adjoints `p̄_j`, `p̄_k` of two corners of a face (`p̄_i = −(p̄_j + p̄_k)`).
-type Pair<T> = [V3<T>; 2];
+pub(super) type Pair<T> = [V3<T>; 2];
 
 /// Corner `c` of a face from its [`Pair`].
 #[inline(always)]
-fn corner<T: Scalar>([pj, pk]: Pair<T>, c: usize) -> V3<T> {
+pub(super) fn corner<T: Scalar>([pj, pk]: Pair<T>, c: usize) -> V3<T> {
     match c {
         0 => neg(add(pj, pk)),
         1 => pj,
@@ -170,8 +170,8 @@ struct FaceBars<T> {
 }
 
 /// The six sums of one step or tangent vector (see the module docs), compiled for `V`.
-struct H2Op<V> {
-    plan: Arc<Plan>,
+pub(super) struct H2Op<V> {
+    pub plan: Arc<Plan>,
     variant: PhantomData<fn() -> V>,
 }
 
@@ -208,29 +208,29 @@ fn fold<T: Scalar, const K: usize>(partials: &[[T; K]]) -> [T; K] {
 
 /// Row `v` of an `n × 3` array.
 #[inline(always)]
-fn point<T: Scalar>(data: &[T], v: usize) -> V3<T> {
+pub(super) fn point<T: Scalar>(data: &[T], v: usize) -> V3<T> {
     [data[3 * v], data[3 * v + 1], data[3 * v + 2]]
 }
 
 /// Values 1–3 of a row `[a, p0, p1, p2]`.
 #[inline(always)]
-fn tail<T: Scalar>(row: &[T]) -> V3<T> {
+pub(super) fn tail<T: Scalar>(row: &[T]) -> V3<T> {
     [row[1], row[2], row[3]]
 }
 
 impl<V: Variant> H2Op<V> {
-    const STEP: bool = matches!(V::FORM, Form::Step);
+    pub(super) const STEP: bool = matches!(V::FORM, Form::Step);
     /// Vertex areas at a site apart from the base: the step's start.
-    const SITE: bool = Self::STEP && V::SCHEME.areas_at_step_start;
+    pub(super) const SITE: bool = Self::STEP && V::SCHEME.areas_at_step_start;
     const ONE_SIDED: bool = !Self::STEP && V::SCHEME.one_sided_variation;
     /// `(∂base/∂input, ∂field/∂input)` for the inputs `X`, `Y`; a separate site is `X`.
-    const INPUT_WEIGHTS: [(f64, f64); 2] = if Self::STEP {
+    pub(super) const INPUT_WEIGHTS: [(f64, f64); 2] = if Self::STEP {
         [(0.5, -1.0), (0.5, 1.0)]
     } else {
         [(1.0, 0.0), (0.0, 1.0)]
     };
 
-    fn new(plan: Arc<Plan>) -> Self {
+    pub(super) fn new(plan: Arc<Plan>) -> Self {
         H2Op {
             plan,
             variant: PhantomData,
@@ -239,7 +239,7 @@ impl<V: Variant> H2Op<V> {
 
     /// The vertices at the corners of face `f`.
     #[inline(always)]
-    fn corners(&self, f: usize) -> [usize; 3] {
+    pub(super) fn corners(&self, f: usize) -> [usize; 3] {
         let c = &self.plan.corners;
         [c[0][f] as usize, c[1][f] as usize, c[2][f] as usize]
     }
@@ -249,6 +249,12 @@ impl<V: Variant> H2Op<V> {
         let [i, j, k] = self.corners(f);
         let px = [point(x, i), point(x, j), point(x, k)];
         let py = [point(y, i), point(y, j), point(y, k)];
+        Self::face_edges(px, py)
+    }
+
+    /// The edges of a face with corner inputs `px` (of `X`) and `py` (of `Y`).
+    #[inline(always)]
+    pub(super) fn face_edges<T: Scalar>(px: [V3<T>; 3], py: [V3<T>; 3]) -> FaceEdges<T> {
         if Self::STEP {
             let d = [sub(py[0], px[0]), sub(py[1], px[1]), sub(py[2], px[2])];
             let half = T::cst(0.5);
@@ -273,7 +279,7 @@ impl<V: Variant> H2Op<V> {
 
     /// The field at vertex `v`.
     #[inline(always)]
-    fn field<T: Scalar>(&self, x: &[T], y: &[T], v: usize) -> V3<T> {
+    pub(super) fn field<T: Scalar>(&self, x: &[T], y: &[T], v: usize) -> V3<T> {
         if Self::STEP {
             sub(point(y, v), point(x, v))
         } else {
@@ -283,7 +289,7 @@ impl<V: Variant> H2Op<V> {
 
     /// Forward face pass: the per-face rows of [`Plan::face_width`] into `rows` and the
     /// first-order sums.
-    fn forward_faces<T: Scalar>(&self, x: &[T], y: &[T], rows: &mut [T]) -> [T; 4] {
+    pub(super) fn forward_faces<T: Scalar>(&self, x: &[T], y: &[T], rows: &mut [T]) -> [T; 4] {
         let plan = &*self.plan;
         let width = plan.face_width();
         let partials = blocks(plan.n_faces(), FACE_BLOCK, rows, width, |faces, rows| {
@@ -310,7 +316,7 @@ impl<V: Variant> H2Op<V> {
     }
 
     /// Forward vertex pass: `[A_v, (LΔ)_v]` into `vertex` (`n × 4`) and the a0, a2 sums.
-    fn forward_vertices<T: Scalar>(
+    pub(super) fn forward_vertices<T: Scalar>(
         &self,
         (x, y): (&[T], &[T]),
         faces: &[T],
@@ -351,7 +357,13 @@ impl<V: Variant> H2Op<V> {
 
     /// Backward vertex pass: `[Ā_v, (L̄Δ)_v]` (`n × 4`) from the saved `[A_v, (LΔ)_v]` with
     /// `Ā = ḡ0 |Δ|² − ḡ5 |LΔ|²/A²`, `L̄Δ = 2 ḡ5 LΔ/A`.
-    fn vertex_adjoints<T: Scalar>(&self, x: &[T], y: &[T], saved: &[T], g: [T; 6]) -> Vec<T> {
+    pub(super) fn vertex_adjoints<T: Scalar>(
+        &self,
+        x: &[T],
+        y: &[T],
+        saved: &[T],
+        g: [T; 6],
+    ) -> Vec<T> {
         let plan = &*self.plan;
         let mut bars = vec![T::zero(); 4 * plan.n_vertices];
         blocks(plan.n_vertices, VERTEX_BLOCK, &mut bars, 4, |vs, rows| {
@@ -367,34 +379,53 @@ impl<V: Variant> H2Op<V> {
         bars
     }
 
+    /// One face's adjoints `[ē, x̄, s̄]` of the base, field and site edges (`s̄` stays zero
+    /// without a separate site), from its corners' vertex adjoints `[Ā, (L̄Δ)]` and the
+    /// first-order weights.
+    #[inline(always)]
+    pub(super) fn face_bar<T: Scalar>(
+        &self,
+        face: &FaceEdges<T>,
+        vbar: [[T; 4]; 3],
+        weights: &FirstOrderWeights<T>,
+    ) -> [Edges<T>; 3] {
+        let plan = &*self.plan;
+        let (share, _) = vertex_area_rule(V::SCHEME.vertex_areas);
+        // −0, not 0: the first addition into an accumulator is exact and free
+        let zero = [[-T::zero(); 3]; 3];
+        let (mut eb, mut xb, mut sb) = (zero, zero, zero);
+        if plan.vertex_terms() {
+            let [i, j, k] = vbar;
+            let abar = (i[0] + j[0] + k[0]) * T::cst(share);
+            let site = face.site.as_ref();
+            let site_bar = if Self::SITE { &mut sb } else { &mut eb };
+            site_area_adjoint(V::SCHEME.vertex_areas, &face.base, site, abar, site_bar);
+            if plan.on.a2 {
+                let cb = [tail(&i), tail(&j), tail(&k)];
+                let rule = V::SCHEME.laplacian;
+                laplacian_adjoint(rule, &face.base, &face.field, cb, &mut eb, &mut xb);
+            }
+        }
+        if plan.first_order_terms() {
+            let (base, field) = (&face.base, &face.field);
+            first_order_adjoint(base, field, Self::ONE_SIDED, weights, &mut eb, &mut xb);
+        }
+        [eb, xb, sb]
+    }
+
     /// Backward face pass: per face `p̄_j`, `p̄_k` of the base and the field and, with a separate
     /// site, of the site. Every face's values are its own, so any split of the faces among
     /// threads gives the same result; they are collected without zero-filling.
     fn face_adjoints<T: Scalar>(&self, x: &[T], y: &[T], vbar: &[T], g: [T; 6]) -> FaceBars<T> {
         let plan = &*self.plan;
         let weights = FirstOrderWeights::new([g[1], g[2], g[3], g[4]]);
-        let (share, _) = vertex_area_rule(V::SCHEME.vertex_areas);
         let face_bars = |f: usize| {
             let face = self.face(x, y, f);
-            // −0, not 0: the first addition into an accumulator is exact and free
-            let zero = [[-T::zero(); 3]; 3];
-            let (mut eb, mut xb, mut sb) = (zero, zero, zero);
-            if plan.vertex_terms() {
-                let [i, j, k] = self.corners(f).map(|v| &vbar[4 * v..4 * v + 4]);
-                let abar = (i[0] + j[0] + k[0]) * T::cst(share);
-                let site = face.site.as_ref();
-                let site_bar = if Self::SITE { &mut sb } else { &mut eb };
-                site_area_adjoint(V::SCHEME.vertex_areas, &face.base, site, abar, site_bar);
-                if plan.on.a2 {
-                    let cb = [tail(i), tail(j), tail(k)];
-                    let rule = V::SCHEME.laplacian;
-                    laplacian_adjoint(rule, &face.base, &face.field, cb, &mut eb, &mut xb);
-                }
-            }
-            if plan.first_order_terms() {
-                let (base, field) = (&face.base, &face.field);
-                first_order_adjoint(base, field, Self::ONE_SIDED, &weights, &mut eb, &mut xb);
-            }
+            let corners = self.corners(f).map(|v| match vbar.get(4 * v..4 * v + 4) {
+                Some(row) => [row[0], row[1], row[2], row[3]],
+                None => [T::zero(); 4],
+            });
+            let [eb, xb, sb] = self.face_bar(&face, corners, &weights);
             ([corner_pair(eb), corner_pair(xb)], corner_pair(sb))
         };
         let faces = (0..plan.n_faces()).into_par_iter().with_min_len(FACE_BLOCK);
