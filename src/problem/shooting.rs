@@ -54,7 +54,7 @@ pub struct ShootingConfig {
     pub solver: String,
     /// Each step stops when `|Φ| ≤ tolerance · |∂_b W(z^{k−1}, z^k)|`.
     pub tolerance: f64,
-    /// Iterations per step.
+    /// Iterations per step (Newton: in all, over the continuation stages).
     pub max_iterations: usize,
     /// Above this many variables each Gauss–Newton step solves its linear
     /// system matrix-free (CGLS) instead of densely.
@@ -64,6 +64,9 @@ pub struct ShootingConfig {
     pub cg_max_iterations: usize,
     /// CGLS relative residual tolerance.
     pub cg_rtol: f64,
+    /// `newton` with at least this many variables keeps a factorisation of `J` while it
+    /// contracts `|Φ|` by 4× per step (factorising costs tens of residuals on large meshes).
+    pub jacobian_reuse_min_n: usize,
 }
 
 impl Default for ShootingConfig {
@@ -77,6 +80,7 @@ impl Default for ShootingConfig {
             dense_max_n: 2000,
             cg_max_iterations: 200,
             cg_rtol: 1e-8,
+            jacobian_reuse_min_n: 20_000,
         }
     }
 }
@@ -284,7 +288,9 @@ pub fn shoot<E: PathEnergy, M: FrameMap>(
         ),
     };
     let newton = match (config.solver.as_str(), energy.h2_metric()) {
-        ("newton", Some(metric)) if map.is_vertex_space() => Some(SparseNewtonStep::new(metric)?),
+        ("newton", Some(metric)) if map.is_vertex_space() => Some(
+            SparseNewtonStep::new(metric)?.with_reuse(map.dim() >= config.jacobian_reuse_min_n),
+        ),
         _ => None,
     };
     let mut reports = Vec::new();
@@ -375,14 +381,18 @@ fn least_squares_step<E: PathEnergy, M: FrameMap>(
 /// sparse LU whose symbolic analysis is done once per shot. A step `z ← z + t d`, `J d = −Φ`,
 /// halves `t` from 1 until `|Φ|` decreases by the fraction `10⁻⁴ t` (Newton's direction is one
 /// of descent for `½|Φ|²`), so near the solution the full step is taken.
-struct SparseNewtonStep<'m> {
+pub struct SparseNewtonStep<'m> {
     metric: &'m H2Metric,
     pairs: Arc<PairPattern>,
     pattern: GeneralPattern,
+    /// Keep a factorisation for the next iteration while it contracts `|Φ|` (chord steps).
+    reuse: bool,
 }
 
 impl<'m> SparseNewtonStep<'m> {
-    fn new(metric: &'m H2Metric) -> Result<Self, Error> {
+    /// The Jacobian's pattern (3 × 3 entries per vertex pair of `metric`'s 2-ring) and its
+    /// symbolic LU analysis.
+    pub fn new(metric: &'m H2Metric) -> Result<Self, Error> {
         let pairs = metric.pair_pattern();
         let n = pairs.n_vertices();
         let mut entries = Vec::with_capacity(9 * pairs.pairs());
@@ -400,11 +410,24 @@ impl<'m> SparseNewtonStep<'m> {
             metric,
             pairs,
             pattern,
+            reuse: false,
         })
     }
 
+    /// The same solver keeping a factorisation of `J` for the next iteration while the full
+    /// step it gives shrinks `|Φ|` by [`CHORD_CONTRACTION`] or more (a chord step: one solve
+    /// instead of an assembly and a factorisation), and factorising afresh otherwise.
+    pub fn with_reuse(self, reuse: bool) -> Self {
+        SparseNewtonStep { reuse, ..self }
+    }
+
+    /// The pattern of [`SparseNewtonStep::jacobian`].
+    pub fn pattern(&self) -> &GeneralPattern {
+        &self.pattern
+    }
+
     /// The values of `J = ∂_b ∂_a W(a, b)` in the pattern's entry order.
-    fn jacobian(&self, a: &[f64], b: &[f64]) -> Vec<f64> {
+    pub fn jacobian(&self, a: &[f64], b: &[f64]) -> Vec<f64> {
         let hessian = self
             .metric
             .step_hessian(&self.pairs, a, b, self.metric.tau(2));
@@ -415,14 +438,15 @@ impl<'m> SparseNewtonStep<'m> {
             .collect()
     }
 
-    /// Newton iterations from `z` until `|Φ| ≤ tolerance` or `max_iterations`; the reason it
-    /// stopped, and the merit `½|Φ|²` after every iteration appended to `history`.
+    /// Newton iterations from `z` until `|Φ| ≤ tolerance` or `max_iterations`; `stalled` when
+    /// after `stall_after` iterations `|Φ|` has not dropped below [`STALL_FACTOR`] times its
+    /// start. The merit `½|Φ|²` after every iteration is appended to `history`.
     fn newton<E: PathEnergy, M: FrameMap>(
         &self,
         step: &mut Step<'_, '_, E, M>,
         z: &mut Vec<f64>,
         tolerance: f64,
-        max_iterations: usize,
+        (stall_after, max_iterations): (usize, usize),
         counts: &mut Counts,
     ) -> &'static str {
         let n = z.len();
@@ -434,21 +458,36 @@ impl<'m> SparseNewtonStep<'m> {
         counts.size = size;
         counts.last = r.iter().fold(0.0, |m: f64, v| m.max(v.abs()));
         let (mut trial, mut trial_r) = (vec![0.0; n], vec![0.0; n]);
-        for _ in 0..max_iterations {
+        let mut factor = None;
+        let mut iterations = 0;
+        let initial = size;
+        while iterations < max_iterations {
             if size <= tolerance {
                 break;
+            }
+            if iterations >= stall_after && size > STALL_FACTOR * initial {
+                return "stalled";
             }
             if !size.is_finite() {
                 return "non_finite";
             }
-            let Ok(factor) = self.pattern.factor(&self.jacobian(&step.current, z)) else {
-                return "singular_system";
+            let fresh = factor.is_none();
+            let lu = match factor.take() {
+                Some(lu) => lu,
+                None => {
+                    counts.factorisations += 1;
+                    match self.pattern.factor(&self.jacobian(&step.current, z)) {
+                        Ok(lu) => lu,
+                        Err(_) => return "singular_system",
+                    }
+                }
             };
             let mut d: Vec<f64> = r.iter().map(|v| -v).collect();
-            if factor.solve_in_place(&mut d).is_err() {
+            if lu.solve_in_place(&mut d).is_err() {
                 return "singular_system";
             }
             counts.iterations += 1;
+            iterations += 1;
             let mut t = 1.0;
             let accepted = loop {
                 for ((x, z), d) in trial.iter_mut().zip(z.iter()).zip(&d) {
@@ -466,8 +505,15 @@ impl<'m> SparseNewtonStep<'m> {
                 }
             };
             let Some(trial_size) = accepted else {
-                return "line_search_failed";
+                if fresh {
+                    return "line_search_failed";
+                }
+                // a kept Jacobian that no longer gives a decrease: refactorise here
+                continue;
             };
+            if self.reuse && t == 1.0 && trial_size <= CHORD_CONTRACTION * size {
+                factor = Some(lu);
+            }
             std::mem::swap(z, &mut trial);
             std::mem::swap(&mut r, &mut trial_r);
             size = trial_size;
@@ -483,7 +529,7 @@ impl<'m> SparseNewtonStep<'m> {
     }
 
     /// Solves the step `z^{k−1} = prev → z^k = cur → z`. When Newton's method from the linear
-    /// extrapolation does not converge within [`CONTINUATION_ITERATIONS`], the step is reached
+    /// extrapolation stalls (see [`CONTINUATION_ITERATIONS`]) or fails, the step is reached
     /// by continuation in the previous step's length: `Φ_s(z) = ∂_b W(z^k − s(z^k − z^{k−1}),
     /// z^k) + ∂_a W(z^k, z) = 0` is solved for `s` growing from 0 (where `z = z^k`) to 1, each
     /// from the extrapolation of the last two solutions, halving the increment of `s` on a
@@ -502,7 +548,7 @@ impl<'m> SparseNewtonStep<'m> {
         let (mut done, mut solution) = (0.0f64, cur.to_vec());
         let mut increment = 1.0f64;
         let mut continuation = 0;
-        let (z, stop, scale) = loop {
+        let (z, stop, mut scale) = loop {
             let s = (done + increment).min(1.0);
             let (_, c) = w.gradients(&at(s), cur);
             let scale = norm(&c).max(f64::MIN_POSITIVE);
@@ -524,20 +570,26 @@ impl<'m> SparseNewtonStep<'m> {
                 c,
             };
             let last = s >= 1.0;
-            let (tolerance, cap) = if last && continuation == 0 {
-                (
-                    config.tolerance,
-                    CONTINUATION_ITERATIONS.min(config.max_iterations),
-                )
-            } else if last {
-                (config.tolerance, config.max_iterations)
+            let tolerance = if last {
+                config.tolerance
             } else {
-                (CONTINUATION_TOLERANCE, CONTINUATION_ITERATIONS)
+                CONTINUATION_TOLERANCE
             };
+            // the last stage after a continuation runs to the cap; every other attempt gives up
+            // (for a shorter continuation step) when it stalls
+            let stall = if last && continuation > 0 {
+                usize::MAX
+            } else {
+                CONTINUATION_ITERATIONS
+            };
+            let cap = (stall, config.max_iterations);
             let stop = self.newton(&mut step, &mut z, tolerance * scale, cap, &mut counts);
             if stop == "residual_tolerance" {
                 if last {
                     break (z, stop, scale);
+                }
+                if counts.iterations >= config.max_iterations {
+                    break (z, "max_iterations", scale);
                 }
                 (done, solution) = (s, z);
                 increment *= 2.0;
@@ -549,11 +601,30 @@ impl<'m> SparseNewtonStep<'m> {
                 if increment < MIN_CONTINUATION_INCREMENT {
                     break (z, stop, scale);
                 }
+                if counts.iterations >= config.max_iterations {
+                    break (z, "max_iterations", scale);
+                }
             }
         };
+        if stop != "residual_tolerance" {
+            // the last attempt may have been an intermediate stage: report the step's own Φ
+            let (_, c) = w.gradients(prev, cur);
+            scale = norm(&c).max(f64::MIN_POSITIVE);
+            let mut step = Step {
+                w,
+                current: cur.to_vec(),
+                c,
+            };
+            let mut r = vec![0.0; z.len()];
+            step.residual(&z, &mut r);
+            counts.evaluations += 1;
+            counts.size = norm(&r);
+            counts.last = r.iter().fold(0.0, |m: f64, v| m.max(v.abs()));
+        }
         let residual = counts.size / scale;
         let mut terms = BTreeMap::from([("relative_residual".to_string(), residual)]);
         terms.insert("continuation_failures".to_string(), continuation as f64);
+        terms.insert("factorisations".to_string(), counts.factorisations as f64);
         let stage = StageReport {
             stage: String::new(),
             solver: "newton".into(),
@@ -571,17 +642,24 @@ impl<'m> SparseNewtonStep<'m> {
     }
 }
 
-/// Newton iterations per continuation stage (and for the first, plain attempt).
+/// Newton iterations after which an attempt that has not brought `|Φ|` below [`STALL_FACTOR`]
+/// of its start is given up for a shorter continuation step.
 const CONTINUATION_ITERATIONS: usize = 10;
+/// See [`CONTINUATION_ITERATIONS`].
+const STALL_FACTOR: f64 = 1e-3;
 /// Relative residual at which an intermediate continuation stage is taken as solved.
 const CONTINUATION_TOLERANCE: f64 = 1e-6;
 /// The smallest increment of the continuation parameter before the step is given up.
 const MIN_CONTINUATION_INCREMENT: f64 = 1.0 / 1024.0;
 
+/// A kept factorisation is used again after a full step that shrank `|Φ|` at least this much.
+const CHORD_CONTRACTION: f64 = 0.25;
+
 /// Work done by [`SparseNewtonStep`] within one step.
 #[derive(Default)]
 struct Counts {
     iterations: usize,
+    factorisations: usize,
     evaluations: usize,
     history: Vec<f64>,
     /// `|Φ|` and `‖Φ‖∞` at the last iterate.
