@@ -210,12 +210,26 @@ pub enum Error {
     /// A parameter (coefficient, option) has an invalid value.
     #[error("invalid {name}: {message}")]
     BadParameter { name: String, message: String },
+    /// JSON that could not be written or read; `context` names the file or the record.
+    #[error("{context}: {source}")]
+    Json {
+        context: String,
+        #[source]
+        source: serde_json::Error,
+    },
     /// Frames or series that cannot be drawn into the picture at `path`.
     #[error("{}: cannot draw: {problem}", .path.display())]
     Draw {
         path: PathBuf,
         problem: crate::render::DrawProblem,
     },
+}
+
+/// In-memory data with this defect (no point of a path named).
+impl From<Defect> for Error {
+    fn from(defect: Defect) -> Self {
+        Error::InvalidData { at: None, defect }
+    }
 }
 
 impl Error {

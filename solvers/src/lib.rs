@@ -39,6 +39,7 @@ mod newton_cg;
 mod objective;
 mod observer;
 mod options;
+mod registry;
 mod report;
 pub mod sparse;
 pub mod testing;
@@ -56,7 +57,7 @@ pub use indicatif::ProgressDrawTarget;
 pub use lbfgs::Lbfgs;
 #[cfg(feature = "lbfgsb")]
 pub use lbfgsb::Lbfgsb;
-pub use minimizer::{MINIMIZER_NAMES, Minimizer, MinimizerError, minimizer_by_name};
+pub use minimizer::{Minimizer, MinimizerError};
 pub use newton::{HessianObjective, SparseNewton};
 pub use newton_cg::NewtonCg;
 pub use objective::{FnObjective, LeastSquares, LeastSquaresObjective, Objective, Preconditioner};
@@ -67,4 +68,5 @@ pub use options::{
     Bounds, DEFAULT_FTOL, LeastSquaresOptions, LineSearchOptions, LinearSolver, MinimizerOptions,
     OptionError, StopCriteria,
 };
+pub use registry::{MINIMIZER_NAMES, minimizer_by_name};
 pub use report::{Report, StopReason};

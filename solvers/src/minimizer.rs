@@ -1,8 +1,9 @@
-//! The common minimiser interface and construction by name.
+//! The common minimiser interface and its construction errors.
 
 use crate::objective::Objective;
 use crate::observer::Observer;
 use crate::options::{MinimizerOptions, OptionError};
+use crate::registry::MINIMIZER_NAMES;
 use crate::report::Report;
 
 /// A minimiser of an [`Objective`]; all minimisers here implement it, so a caller can
@@ -18,23 +19,11 @@ pub trait Minimizer {
     fn minimize(&self, obj: &mut dyn Objective, x0: &[f64], observer: &mut dyn Observer) -> Report;
 }
 
-/// Names accepted by [`minimizer_by_name`] (whether or not their cargo feature is on).
-pub const MINIMIZER_NAMES: [&str; 6] = [
-    "lbfgs",
-    "lbfgsb",
-    "gd",
-    "newton-cg",
-    "argmin-lbfgs",
-    "argmin-cg",
-];
-
 /// Why a minimiser could not be constructed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum MinimizerError {
     /// No minimiser has this name.
-    #[error(
-        "unknown minimizer `{name}`; known: lbfgs, lbfgsb, gd, newton-cg, argmin-lbfgs, argmin-cg"
-    )]
+    #[error("unknown minimizer `{name}`; known: {}", MINIMIZER_NAMES.join(", "))]
     Unknown {
         /// The name asked for.
         name: String,
@@ -67,62 +56,4 @@ pub(crate) fn reject_bounds(
         Some(_) => Err(MinimizerError::BoundsUnsupported { name }),
         None => Ok(()),
     }
-}
-
-/// Constructs a minimiser by name: `lbfgs`, `lbfgsb` (feature `lbfgsb`), `gd`, `newton-cg`,
-/// `argmin-lbfgs` and `argmin-cg` (feature `argmin`). Options are validated.
-pub fn minimizer_by_name(
-    name: &str,
-    options: MinimizerOptions,
-) -> Result<Box<dyn Minimizer>, MinimizerError> {
-    match name {
-        "lbfgs" => Ok(Box::new(crate::Lbfgs::new(options)?)),
-        "gd" => Ok(Box::new(crate::GradientDescent::new(options)?)),
-        "newton-cg" => Ok(Box::new(crate::NewtonCg::new(options)?)),
-        "lbfgsb" => lbfgsb(options),
-        "argmin-lbfgs" => argmin_lbfgs(options),
-        "argmin-cg" => argmin_cg(options),
-        _ => Err(MinimizerError::Unknown {
-            name: name.to_owned(),
-        }),
-    }
-}
-
-#[cfg(feature = "lbfgsb")]
-fn lbfgsb(options: MinimizerOptions) -> Result<Box<dyn Minimizer>, MinimizerError> {
-    Ok(Box::new(crate::Lbfgsb::new(options)?))
-}
-
-#[cfg(not(feature = "lbfgsb"))]
-fn lbfgsb(_: MinimizerOptions) -> Result<Box<dyn Minimizer>, MinimizerError> {
-    Err(MinimizerError::FeatureDisabled {
-        name: "lbfgsb",
-        feature: "lbfgsb",
-    })
-}
-
-#[cfg(feature = "argmin")]
-fn argmin_lbfgs(options: MinimizerOptions) -> Result<Box<dyn Minimizer>, MinimizerError> {
-    Ok(Box::new(crate::argmin_adapter::ArgminLbfgs::new(options)?))
-}
-
-#[cfg(feature = "argmin")]
-fn argmin_cg(options: MinimizerOptions) -> Result<Box<dyn Minimizer>, MinimizerError> {
-    Ok(Box::new(crate::argmin_adapter::ArgminCg::new(options)?))
-}
-
-#[cfg(not(feature = "argmin"))]
-fn argmin_lbfgs(_: MinimizerOptions) -> Result<Box<dyn Minimizer>, MinimizerError> {
-    Err(MinimizerError::FeatureDisabled {
-        name: "argmin-lbfgs",
-        feature: "argmin",
-    })
-}
-
-#[cfg(not(feature = "argmin"))]
-fn argmin_cg(_: MinimizerOptions) -> Result<Box<dyn Minimizer>, MinimizerError> {
-    Err(MinimizerError::FeatureDisabled {
-        name: "argmin-cg",
-        feature: "argmin",
-    })
 }

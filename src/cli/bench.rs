@@ -551,8 +551,7 @@ struct VarifoldCase {
 impl VarifoldCase {
     fn new(source: &Mesh, target: &Mesh, params: VarifoldParams) -> Result<Self, Error> {
         Ok(VarifoldCase {
-            faces: FaceIndex::new(&source.faces, source.n_vertices())
-                .map_err(|defect| Error::InvalidData { at: None, defect })?,
+            faces: FaceIndex::new(&source.faces, source.n_vertices())?,
             x: source.positions_flat(),
             target: VarifoldTarget::new(target, params)?,
         })

@@ -13,7 +13,6 @@ use std::path::PathBuf;
 use elastica::energy::h2::H2Terms;
 use elastica::energy::latent::VertexSpace;
 use elastica::energy::varifold::varifold;
-use elastica::error::Error;
 use elastica::mesh::geometry::FaceIndex;
 use elastica::mesh::{Mesh, read_mesh};
 use elastica::problem::mean::{Samples, karcher_mean};
@@ -56,8 +55,7 @@ pub(crate) fn run(args: &Args, output: Output) -> CommandResult {
     let config = run.config();
     let n = template.n_vertices();
     let metric = config.metric(&template.faces, n)?;
-    let faces = FaceIndex::new(&template.faces, n)
-        .map_err(|defect| Error::InvalidData { at: None, defect })?;
+    let faces = FaceIndex::new(&template.faces, n)?;
     let ends: Vec<Vec<f64>> = samples.iter().map(Mesh::positions_flat).collect();
     let params = config.varifold_params(1.0);
     let input = if registered {

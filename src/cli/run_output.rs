@@ -299,9 +299,9 @@ impl Run {
             config: &self.config,
         };
         let path = self.dir.join("report.json");
-        let text = serde_json::to_string_pretty(&report).map_err(|e| Error::BadParameter {
-            name: "report".into(),
-            message: e.to_string(),
+        let text = serde_json::to_string_pretty(&report).map_err(|source| Error::Json {
+            context: path.display().to_string(),
+            source,
         })?;
         std::fs::write(&path, text).map_err(|e| io(&path, e))?;
         Ok(RunSummary {

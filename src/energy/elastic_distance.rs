@@ -131,9 +131,7 @@ impl ElasticDistance {
     /// Validates `params` and `template`, whose connectivity the compared shapes must share.
     pub fn new(template: &Mesh, params: ElasticParams) -> Result<Self, Error> {
         params.validate()?;
-        template
-            .validate()
-            .map_err(|defect| Error::InvalidData { at: None, defect })?;
+        template.validate()?;
         Ok(ElasticDistance {
             template: template.clone(),
             template_areas: template.face_areas(),
@@ -150,9 +148,7 @@ impl ElasticDistance {
     /// are errors.
     pub fn distance2(&self, x: &Mesh, y: &Mesh) -> Result<ElasticTerms, Error> {
         for shape in [x, y] {
-            shape
-                .validate()
-                .map_err(|defect| Error::InvalidData { at: None, defect })?;
+            shape.validate()?;
             ensure_registered(&self.template, shape)?;
             if let Some(&face) = degenerate_faces(shape, DEGENERATE_TOL).first() {
                 return Err(Error::InvalidData {

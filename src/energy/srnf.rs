@@ -93,8 +93,7 @@ pub(crate) fn ensure_registered(a: &Mesh, b: &Mesh) -> Result<(), Error> {
 /// singular there (see [`DEGENERATE_TOL`]).
 pub fn srnf_distance2(a: &Mesh, b: &Mesh) -> Result<(f64, Vec<f64>), Error> {
     let target = SrnfTarget::new(b)?;
-    a.validate()
-        .map_err(|defect| Error::InvalidData { at: None, defect })?;
+    a.validate()?;
     ensure_registered(a, b)?;
     if let Some(&face) = degenerate_faces(a, DEGENERATE_TOL).first() {
         return Err(Error::InvalidData {

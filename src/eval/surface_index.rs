@@ -172,8 +172,7 @@ impl SurfaceIndex {
 
 /// [`Mesh::validate`], with the defect as [`Error::InvalidData`].
 pub(crate) fn check_mesh(mesh: &Mesh) -> Result<(), Error> {
-    mesh.validate()
-        .map_err(|defect| Error::InvalidData { at: None, defect })
+    Ok(mesh.validate()?)
 }
 
 /// Top-down construction state: `order` is permuted in place so that every node covers a

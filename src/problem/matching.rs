@@ -327,8 +327,7 @@ where
                    label: String|
      -> Result<(), Error> {
         let energy = metric(mesh)?;
-        let faces = FaceIndex::new(&mesh.faces, mesh.n_vertices())
-            .map_err(|defect| Error::InvalidData { at: None, defect })?;
+        let faces = FaceIndex::new(&mesh.faces, mesh.n_vertices())?;
         let params = VarifoldParams {
             sigma: stage.sigma,
             ..base

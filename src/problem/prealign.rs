@@ -296,8 +296,7 @@ struct Frame {
 
 impl Frame {
     fn of(mesh: &Mesh, role: &str) -> Result<Self, Error> {
-        mesh.validate()
-            .map_err(|defect| Error::InvalidData { at: None, defect })?;
+        mesh.validate()?;
         let area = mesh.area();
         if !(area.is_finite() && area > 0.0) {
             return Err(Error::BadParameter {
@@ -404,8 +403,7 @@ impl Search {
         };
         let (source, target) = (reduce(source), reduce(target));
         Ok(Search {
-            faces: FaceIndex::new(&source.faces, source.n_vertices())
-                .map_err(|defect| Error::InvalidData { at: None, defect })?,
+            faces: FaceIndex::new(&source.faces, source.n_vertices())?,
             vertices: source.vertices,
             target: VarifoldTarget::new(&target, params)?,
             centre: target_frame.centre,

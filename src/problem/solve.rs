@@ -175,9 +175,9 @@ fn write_checkpoint(path: &std::path::Path, iteration: usize, x: &[f64]) -> Resu
         iteration,
         x: x.to_vec(),
     })
-    .map_err(|e| Error::BadParameter {
-        name: "checkpoint".into(),
-        message: e.to_string(),
+    .map_err(|source| Error::Json {
+        context: format!("checkpoint {}", path.display()),
+        source,
     })?;
     let tmp = path.with_extension("tmp");
     std::fs::write(&tmp, text).map_err(|e| Error::io(&tmp, e))?;
@@ -187,9 +187,9 @@ fn write_checkpoint(path: &std::path::Path, iteration: usize, x: &[f64]) -> Resu
 /// Reads a checkpoint written during a stage.
 pub fn read_checkpoint(path: &std::path::Path) -> Result<SavedIterate, Error> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    serde_json::from_str(&text).map_err(|e| Error::BadParameter {
-        name: format!("checkpoint {}", path.display()),
-        message: e.to_string(),
+    serde_json::from_str(&text).map_err(|source| Error::Json {
+        context: format!("checkpoint {}", path.display()),
+        source,
     })
 }
 

@@ -103,8 +103,7 @@ impl H2Metric {
         coefficients: H2Coefficients,
         discretization: Discretization,
     ) -> Result<Self, Error> {
-        let index = FaceIndex::new(faces, n_vertices)
-            .map_err(|defect| Error::InvalidData { at: None, defect })?;
+        let index = FaceIndex::new(faces, n_vertices)?;
         Self::with_index(index, coefficients, discretization)
     }
 

@@ -210,8 +210,7 @@ impl VarifoldTarget {
 
 /// Row-major face centres and area-normals of a valid mesh.
 fn mesh_rows(mesh: &Mesh) -> Result<(Vec<f64>, Vec<f64>), Error> {
-    mesh.validate()
-        .map_err(|defect| Error::InvalidData { at: None, defect })?;
+    mesh.validate()?;
     let centres = mesh.face_centres().into_iter().flatten().collect();
     let normals = mesh.face_area_normals().into_iter().flatten().collect();
     Ok((centres, normals))
@@ -311,11 +310,8 @@ pub fn varifold(
     params: &VarifoldParams,
 ) -> Result<(f64, Vec<f64>), Error> {
     let target = VarifoldTarget::new(target, *params)?;
-    source
-        .validate()
-        .map_err(|defect| Error::InvalidData { at: None, defect })?;
-    let faces = FaceIndex::new(&source.faces, source.n_vertices())
-        .map_err(|defect| Error::InvalidData { at: None, defect })?;
+    source.validate()?;
+    let faces = FaceIndex::new(&source.faces, source.n_vertices())?;
     let tape = Tape::<f64>::new();
     let q = tape.var(source.n_vertices(), 3, &source.positions_flat());
     let d = varifold_distance_from_positions(q, &faces, &target);
