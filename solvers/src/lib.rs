@@ -52,8 +52,6 @@ mod lbfgsb;
 
 pub use gauss_newton::{GaussNewton, LeastSquaresMinimizer, LevenbergMarquardt};
 pub use gradient_descent::GradientDescent;
-/// Draw targets for [`Progress::with_target`].
-pub use indicatif::ProgressDrawTarget;
 pub use lbfgs::Lbfgs;
 #[cfg(feature = "lbfgsb")]
 pub use lbfgsb::Lbfgsb;
@@ -62,7 +60,7 @@ pub use newton::{HessianObjective, SparseNewton};
 pub use newton_cg::NewtonCg;
 pub use objective::{FnObjective, LeastSquares, LeastSquaresObjective, Objective, Preconditioner};
 pub use observer::{
-    Control, FnObserver, History, IterRecord, Log, NoObserver, Observer, Observers, Progress,
+    Control, FnObserver, History, IterRecord, Log, NoObserver, Observer, Observers,
 };
 pub use options::{
     Bounds, DEFAULT_FTOL, LeastSquaresOptions, LineSearchOptions, LinearSolver, MinimizerOptions,

@@ -1,6 +1,5 @@
 //! Per-iteration observers: history, callbacks, logging, a progress bar, and combinations.
 
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::Write;
 
 /// State after an iteration, handed to an [`Observer`].
@@ -121,52 +120,6 @@ impl<W: Write> Observer for Log<W> {
             );
         }
         Control::Continue
-    }
-}
-
-/// A spinner on stderr showing iteration, f, ‖g‖∞ and evaluations; hidden automatically when
-/// stderr is not a terminal (CI, pipes). Cleared when dropped.
-pub struct Progress {
-    bar: ProgressBar,
-}
-
-impl Progress {
-    /// A progress spinner with a label (e.g. the problem name).
-    pub fn new(label: &str) -> Self {
-        Self::with_target(label, ProgressDrawTarget::stderr())
-    }
-
-    /// Draws to `target` (e.g. `ProgressDrawTarget::hidden()` in tests).
-    pub fn with_target(label: &str, target: ProgressDrawTarget) -> Self {
-        let bar = ProgressBar::with_draw_target(None, target);
-        bar.set_style(
-            ProgressStyle::with_template("{spinner} {prefix} [{elapsed_precise}] {msg}")
-                .unwrap_or_else(|_| ProgressStyle::default_spinner()),
-        );
-        bar.set_prefix(label.to_owned());
-        Self { bar }
-    }
-
-    /// True when nothing is drawn (stderr not a terminal, or a hidden target).
-    pub fn is_hidden(&self) -> bool {
-        self.bar.is_hidden()
-    }
-}
-
-impl Observer for Progress {
-    fn observe(&mut self, r: &IterRecord) -> Control {
-        self.bar.set_position(r.iteration as u64);
-        self.bar.set_message(format!(
-            "iter {}  f {:.6e}  |g|inf {:.2e}  evals {}",
-            r.iteration, r.value, r.gradient_norm, r.evaluations
-        ));
-        Control::Continue
-    }
-}
-
-impl Drop for Progress {
-    fn drop(&mut self) {
-        self.bar.finish_and_clear();
     }
 }
 

@@ -8,5 +8,6 @@ pub mod path;
 pub mod path_hessian;
 pub mod prealign;
 pub mod precondition;
+pub mod progress;
 pub mod shooting;
 pub mod solve;

@@ -14,11 +14,12 @@ use serde::{Deserialize, Serialize};
 use solvers::sparse::SymmetricPattern;
 use solvers::{
     Control, HessianObjective, History, IterRecord, MinimizerOptions, Objective, Observer,
-    Observers, Preconditioner, Progress, SparseNewton, StopCriteria, minimizer_by_name,
+    Observers, Preconditioner, SparseNewton, StopCriteria, minimizer_by_name,
 };
 
 use crate::error::Error;
 use crate::objective::TapeObjective;
+use crate::problem::progress::Progress;
 
 /// Which solver runs a stage and when it stops (defaults: L-BFGS, m = 10,
 /// scipy-like tolerances, at most 500 iterations per stage).

@@ -4,8 +4,8 @@
 use solvers::testing::{Counting, Rosenbrock};
 use solvers::{
     Bounds, Control, FnObjective, FnObserver, History, IterRecord, Log, MINIMIZER_NAMES, Minimizer,
-    MinimizerError, MinimizerOptions, NoObserver, Objective, Observers, OptionError, Progress,
-    StopReason, minimizer_by_name,
+    MinimizerError, MinimizerOptions, NoObserver, Objective, Observers, OptionError, StopReason,
+    minimizer_by_name,
 };
 
 /// The minimisers compiled in.
@@ -328,8 +328,6 @@ fn stop_reason_names_are_distinct() {
 fn observers_combine() {
     let mut history = History::new();
     let mut log = Log::new(Vec::new(), 10);
-    let mut progress = Progress::with_target("test", solvers::ProgressDrawTarget::hidden());
-    assert!(progress.is_hidden());
     let mut count = 0;
     let mut counter = FnObserver(|_: &IterRecord| {
         count += 1;
@@ -338,7 +336,6 @@ fn observers_combine() {
     let mut all = Observers::new()
         .with(&mut history)
         .with(&mut log)
-        .with(&mut progress)
         .with(&mut counter);
     let m = minimizer_by_name("lbfgs", MinimizerOptions::default()).unwrap();
     let r = m.minimize(&mut Rosenbrock::new(2), &[-1.2, 1.0], &mut all);
