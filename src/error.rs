@@ -219,10 +219,7 @@ pub enum Error {
     },
     /// Frames or series that cannot be drawn into the picture at `path`.
     #[error("{}: cannot draw: {problem}", .path.display())]
-    Draw {
-        path: PathBuf,
-        problem: crate::render::DrawProblem,
-    },
+    Draw { path: PathBuf, problem: DrawProblem },
 }
 
 /// In-memory data with this defect (no point of a path named).
@@ -239,4 +236,34 @@ impl Error {
             source,
         }
     }
+}
+
+/// Why frames or series cannot be drawn.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DrawProblem {
+    /// The frame list is empty.
+    #[error("no frames to render")]
+    NoFrames,
+    /// A frame is not a valid mesh (empty, non-finite coordinates, bad face indices).
+    #[error("frame {frame}: {defect}")]
+    Frame { frame: usize, defect: Defect },
+    /// All frames together have no extent in the view plane (every vertex projects to one
+    /// point), or their coordinates are too large to project.
+    #[error("the frames project to a single point or overflow; there is nothing to frame")]
+    Degenerate,
+    /// A rendering option is out of range.
+    #[error("option {option}: {reason}")]
+    BadOption {
+        option: &'static str,
+        reason: &'static str,
+    },
+    /// The series list holds no values at all.
+    #[error("no values to plot")]
+    NoValues,
+    /// A plotted value is NaN or infinite.
+    #[error("series {series}, value {index} is not finite")]
+    NonFiniteValue { series: usize, index: usize },
+    /// The PNG encoder refused the image (wrong buffer size, limits exceeded).
+    #[error("PNG encoder: {0}")]
+    Encoder(String),
 }

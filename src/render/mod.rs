@@ -33,42 +33,14 @@ use std::path::Path;
 
 use rayon::prelude::*;
 
-use crate::error::{Defect, Error};
+use crate::error::Error;
 use crate::mesh::Mesh;
 use camera::Projection;
 use raster::{MAX_SIDE, Panel};
 
 pub use plot::{Series, energy_svg, energy_svg_text};
 
-/// Why frames or series cannot be drawn.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum DrawProblem {
-    /// The frame list is empty.
-    #[error("no frames to render")]
-    NoFrames,
-    /// A frame is not a valid mesh (empty, non-finite coordinates, bad face indices).
-    #[error("frame {frame}: {defect}")]
-    Frame { frame: usize, defect: Defect },
-    /// All frames together have no extent in the view plane (every vertex projects to one
-    /// point), or their coordinates are too large to project.
-    #[error("the frames project to a single point or overflow; there is nothing to frame")]
-    Degenerate,
-    /// A rendering option is out of range.
-    #[error("option {option}: {reason}")]
-    BadOption {
-        option: &'static str,
-        reason: &'static str,
-    },
-    /// The series list holds no values at all.
-    #[error("no values to plot")]
-    NoValues,
-    /// A plotted value is NaN or infinite.
-    #[error("series {series}, value {index} is not finite")]
-    NonFiniteValue { series: usize, index: usize },
-    /// The PNG encoder refused the image (wrong buffer size, limits exceeded).
-    #[error("PNG encoder: {0}")]
-    Encoder(String),
-}
+pub use crate::error::DrawProblem;
 
 /// How triangles are lit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
