@@ -62,13 +62,53 @@ pub enum SparseError {
     Faer(String),
 }
 
-/// The lower-triangle pattern of a symmetric `n × n` matrix with its symbolic Cholesky analysis.
+/// The entry list of an `n × n` pattern: the summed symbolic structure and the order that maps
+/// listed values (repeats included) onto it.
 #[derive(Debug, Clone)]
-pub struct SymmetricPattern {
+struct Layout {
     n: usize,
     entries: usize,
     symbolic: SymbolicSparseColMat<usize>,
     order: Argsort<usize>,
+}
+
+impl Layout {
+    /// The layout of `entries` (already checked to lie in the matrix).
+    fn new(n: usize, entries: &[(usize, usize)]) -> Result<Self, SparseError> {
+        let pairs: Vec<Pair<usize, usize>> = entries
+            .iter()
+            .map(|&(row, col)| Pair::new(row, col))
+            .collect();
+        let (symbolic, order) = SymbolicSparseColMat::try_new_from_indices(n, n, &pairs)
+            .map_err(|e| SparseError::Faer(format!("{e:?}")))?;
+        Ok(Layout {
+            n,
+            entries: entries.len(),
+            symbolic,
+            order,
+        })
+    }
+
+    /// The matrix with these values (one per listed entry, all finite), repeats summed.
+    fn matrix(&self, values: &[f64]) -> Result<SparseColMat<usize, f64>, SparseError> {
+        if values.len() != self.entries {
+            return Err(SparseError::ValueCount {
+                values: values.len(),
+                entries: self.entries,
+            });
+        }
+        if let Some(entry) = values.iter().position(|v| !v.is_finite()) {
+            return Err(SparseError::NonFinite { entry });
+        }
+        SparseColMat::new_from_argsort(self.symbolic.clone(), &self.order, values)
+            .map_err(|e| SparseError::Faer(format!("{e:?}")))
+    }
+}
+
+/// The lower-triangle pattern of a symmetric `n × n` matrix with its symbolic Cholesky analysis.
+#[derive(Debug, Clone)]
+pub struct SymmetricPattern {
+    layout: Layout,
     analysis: SymbolicLlt<usize>,
     /// For every diagonal index, one entry (position in the entry list) that holds it.
     diagonal: Vec<usize>,
@@ -94,19 +134,11 @@ impl SymmetricPattern {
         if let Some(index) = diagonal.iter().position(|&k| k == usize::MAX) {
             return Err(SparseError::MissingDiagonal { index });
         }
-        let pairs: Vec<Pair<usize, usize>> = entries
-            .iter()
-            .map(|&(row, col)| Pair::new(row, col))
-            .collect();
-        let (symbolic, order) = SymbolicSparseColMat::try_new_from_indices(n, n, &pairs)
-            .map_err(|e| SparseError::Faer(format!("{e:?}")))?;
-        let analysis = SymbolicLlt::try_new(symbolic.as_ref(), Side::Lower)
+        let layout = Layout::new(n, entries)?;
+        let analysis = SymbolicLlt::try_new(layout.symbolic.as_ref(), Side::Lower)
             .map_err(|e| SparseError::Faer(format!("{e:?}")))?;
         Ok(SymmetricPattern {
-            n,
-            entries: entries.len(),
-            symbolic,
-            order,
+            layout,
             analysis,
             diagonal,
         })
@@ -114,25 +146,24 @@ impl SymmetricPattern {
 
     /// The matrix size `n`.
     pub fn dim(&self) -> usize {
-        self.n
+        self.layout.n
     }
 
     /// The number of listed entries (with repeats), the length of a value array.
     pub fn entries(&self) -> usize {
-        self.entries
+        self.layout.entries
     }
 
     /// Nonzeros of the lower triangle after summing repeats.
     pub fn nonzeros(&self) -> usize {
-        self.symbolic.compute_nnz()
+        self.layout.symbolic.compute_nnz()
     }
 
     /// Factorises the matrix with these `values` (one per listed entry). When the plain
     /// factorisation fails (a pivot ≤ 0), retries with `A + μ·D`, `D = diag(|A_ii|)` (the
     /// Levenberg–Marquardt shift, unit-free), `μ = 10⁻¹⁰, 10⁻⁸, …, 10²`.
     pub fn factor(&self, values: &[f64]) -> Result<CholeskyFactor, SparseError> {
-        self.check(values)?;
-        let a = self.matrix(values)?;
+        let a = self.layout.matrix(values)?;
         match Llt::try_new_with_symbolic(self.analysis.clone(), a.as_ref(), Side::Lower) {
             Ok(llt) => Ok(CholeskyFactor { llt, shift: 0.0 }),
             Err(_) => self.factor_shifted(values, &a, 0.0),
@@ -147,18 +178,17 @@ impl SymmetricPattern {
         values: &[f64],
         shift: f64,
     ) -> Result<CholeskyFactor, SparseError> {
-        self.check(values)?;
-        self.factor_shifted(values, &self.matrix(values)?, shift)
+        self.factor_shifted(values, &self.layout.matrix(values)?, shift)
     }
 
     /// `y = A x` for the symmetric matrix with these `values` (repeats summed).
     pub fn multiply(&self, values: &[f64], x: &[f64], y: &mut [f64]) -> Result<(), SparseError> {
-        assert_len("SymmetricPattern::multiply", "x", x.len(), self.n);
-        assert_len("SymmetricPattern::multiply", "y", y.len(), self.n);
-        self.check(values)?;
-        let a = self.matrix(values)?;
+        let n = self.layout.n;
+        assert_len("SymmetricPattern::multiply", "x", x.len(), n);
+        assert_len("SymmetricPattern::multiply", "y", y.len(), n);
+        let a = self.layout.matrix(values)?;
         y.iter_mut().for_each(|v| *v = 0.0);
-        for col in 0..self.n {
+        for col in 0..n {
             for (&row, &v) in a.row_idx_of_col_raw(col).iter().zip(a.val_of_col(col)) {
                 y[row] += v * x[col];
                 if row != col {
@@ -167,26 +197,6 @@ impl SymmetricPattern {
             }
         }
         Ok(())
-    }
-
-    /// The value-count and finiteness checks of a factorisation.
-    fn check(&self, values: &[f64]) -> Result<(), SparseError> {
-        if values.len() != self.entries {
-            return Err(SparseError::ValueCount {
-                values: values.len(),
-                entries: self.entries,
-            });
-        }
-        match values.iter().position(|v| !v.is_finite()) {
-            Some(entry) => Err(SparseError::NonFinite { entry }),
-            None => Ok(()),
-        }
-    }
-
-    /// The matrix with these (checked) values, repeats summed.
-    fn matrix(&self, values: &[f64]) -> Result<SparseColMat<usize, f64>, SparseError> {
-        SparseColMat::new_from_argsort(self.symbolic.clone(), &self.order, values)
-            .map_err(|e| SparseError::Faer(format!("{e:?}")))
     }
 
     /// The first factorisation of `A + μD` for the shifts `μ` of [`SHIFTS`] above `shift`; `a`
@@ -198,7 +208,9 @@ impl SymmetricPattern {
         shift: f64,
     ) -> Result<CholeskyFactor, SparseError> {
         // |A_ii| after summing repeats
-        let diagonal_sum: Vec<f64> = (0..self.n).map(|i| diagonal_entry(a, i).abs()).collect();
+        let diagonal_sum: Vec<f64> = (0..self.layout.n)
+            .map(|i| diagonal_entry(a, i).abs())
+            .collect();
         let scale = diagonal_sum.iter().cloned().fold(0.0, f64::max);
         let mut shifted = values.to_vec();
         for &mu in SHIFTS.iter().filter(|&&mu| mu > shift) {
@@ -207,7 +219,7 @@ impl SymmetricPattern {
                 // a zero diagonal is shifted relative to the largest one
                 shifted[k] += mu * if d > 0.0 { d } else { scale.max(1.0) };
             }
-            let a = self.matrix(&shifted)?;
+            let a = self.layout.matrix(&shifted)?;
             if let Ok(llt) =
                 Llt::try_new_with_symbolic(self.analysis.clone(), a.as_ref(), Side::Lower)
             {
@@ -251,10 +263,7 @@ impl CholeskyFactor {
 /// The pattern of a general square `n × n` matrix with its symbolic LU analysis.
 #[derive(Debug, Clone)]
 pub struct GeneralPattern {
-    n: usize,
-    entries: usize,
-    symbolic: SymbolicSparseColMat<usize>,
-    order: Argsort<usize>,
+    layout: Layout,
     analysis: SymbolicLu<usize>,
 }
 
@@ -265,36 +274,25 @@ impl GeneralPattern {
             let (row, col) = entries[entry];
             return Err(SparseError::OutOfRange { entry, row, col, n });
         }
-        let pairs: Vec<Pair<usize, usize>> = entries
-            .iter()
-            .map(|&(row, col)| Pair::new(row, col))
-            .collect();
-        let (symbolic, order) = SymbolicSparseColMat::try_new_from_indices(n, n, &pairs)
+        let layout = Layout::new(n, entries)?;
+        let analysis = SymbolicLu::try_new(layout.symbolic.as_ref())
             .map_err(|e| SparseError::Faer(format!("{e:?}")))?;
-        let analysis = SymbolicLu::try_new(symbolic.as_ref())
-            .map_err(|e| SparseError::Faer(format!("{e:?}")))?;
-        Ok(GeneralPattern {
-            n,
-            entries: entries.len(),
-            symbolic,
-            order,
-            analysis,
-        })
+        Ok(GeneralPattern { layout, analysis })
     }
 
     /// The matrix size `n`.
     pub fn dim(&self) -> usize {
-        self.n
+        self.layout.n
     }
 
     /// The number of listed entries (with repeats), the length of a value array.
     pub fn entries(&self) -> usize {
-        self.entries
+        self.layout.entries
     }
 
     /// Nonzeros after summing repeats.
     pub fn nonzeros(&self) -> usize {
-        self.symbolic.compute_nnz()
+        self.layout.symbolic.compute_nnz()
     }
 
     /// Factorises the matrix with these `values` (one per listed entry): `PAQ = LU` with the
@@ -303,17 +301,8 @@ impl GeneralPattern {
     /// `κ₁(A) = ‖A‖₁‖A⁻¹‖₁` ([`LuFactor::condition`]) is at least `1/ε`; the estimate costs
     /// at most 11 solves with the factors.
     pub fn factor(&self, values: &[f64]) -> Result<LuFactor, SparseError> {
-        if values.len() != self.entries {
-            return Err(SparseError::ValueCount {
-                values: values.len(),
-                entries: self.entries,
-            });
-        }
-        if let Some(entry) = values.iter().position(|v| !v.is_finite()) {
-            return Err(SparseError::NonFinite { entry });
-        }
-        let a = SparseColMat::new_from_argsort(self.symbolic.clone(), &self.order, values)
-            .map_err(|e| SparseError::Faer(format!("{e:?}")))?;
+        let n = self.layout.n;
+        let a = self.layout.matrix(values)?;
         let lu = match Lu::try_new_with_symbolic(self.analysis.clone(), a.as_ref()) {
             Ok(lu) => lu,
             Err(LuError::SymbolicSingular { .. }) => {
@@ -323,22 +312,18 @@ impl GeneralPattern {
             }
             Err(LuError::Generic(e)) => return Err(SparseError::Faer(format!("{e:?}"))),
         };
-        let norm = (0..self.n)
+        let norm = (0..n)
             .map(|j| a.val_of_col(j).iter().map(|v| v.abs()).sum::<f64>())
             .fold(0.0, f64::max);
-        let condition = match inverse_norm_estimate(&lu, self.n) {
+        let condition = match inverse_norm_estimate(&lu, n) {
             Some(inverse) if norm > 0.0 => norm * inverse,
-            Some(_) if self.n == 0 => 0.0,
+            Some(_) if n == 0 => 0.0,
             _ => f64::INFINITY,
         };
         if condition * f64::EPSILON >= 1.0 {
             return Err(SparseError::SingularMatrix { condition });
         }
-        Ok(LuFactor {
-            lu,
-            n: self.n,
-            condition,
-        })
+        Ok(LuFactor { lu, n, condition })
     }
 }
 

@@ -6,30 +6,9 @@ use autodiff::{Dual, Tape};
 use elastica::energy::h2::{Discretization, H2Coefficients, H2Metric, StackedPath};
 use elastica::mesh::generators::{Axis, bend, icosphere};
 use rand::rngs::StdRng;
-use rand::{Rng, SeedableRng};
 
-fn coefficient_sets() -> Vec<(H2Coefficients, &'static str)> {
-    let mut sets: Vec<(H2Coefficients, &'static str)> = ["a0", "a1", "b1", "c1", "d1", "a2"]
-        .iter()
-        .enumerate()
-        .map(|(t, &name)| {
-            let mut c = [0.0; 6];
-            c[t] = 1.0;
-            if t == 2 {
-                c[2] = 8.0;
-            }
-            (
-                H2Coefficients::new(c[0], c[1], c[2], c[3], c[4], c[5]),
-                name,
-            )
-        })
-        .collect();
-    sets.push((
-        H2Coefficients::new(1.0, 1000.0, 100.0, 1.0, 1.0, 1.0),
-        "thesis",
-    ));
-    sets
-}
+use crate::common;
+use rand::{Rng, SeedableRng};
 
 /// Two frames of a bent, jittered sphere.
 fn step_frames(seed: u64) -> (Vec<[u32; 3]>, Vec<f64>, Vec<f64>) {
@@ -60,7 +39,7 @@ fn step_hessian_matches_tape_hessian_vector_products() {
     let v: Vec<f64> = (0..6 * n).map(|_| rng.random_range(-1.0..1.0)).collect();
     let stacked_x: Vec<f64> = x.iter().chain(&y).copied().collect();
     for discretization in [Discretization::Standard, Discretization::Reference] {
-        for (coefficients, name) in coefficient_sets() {
+        for (coefficients, name) in common::coefficient_sets() {
             if discretization == Discretization::Reference && name == "b1" {
                 continue; // b′ alone is skipped by the reference scheme (effective ≤ 0 elsewhere)
             }

@@ -7,6 +7,8 @@ use autodiff::{Function, Scalar, Tape, Var};
 use elastica::energy::h2::{Discretization, H2Coefficients, H2Metric};
 use elastica::mesh::generators::{Axis, bend, icosphere};
 use rand::rngs::StdRng;
+
+use crate::common;
 use rand::{Rng, SeedableRng};
 
 /// `‖h‖²_q` as a function of `h` at a fixed shape `q`.
@@ -27,31 +29,6 @@ impl Function for NormAt<'_> {
     }
 }
 
-/// Every term alone, then all six.
-fn coefficient_sets() -> Vec<(H2Coefficients, &'static str)> {
-    let mut sets: Vec<(H2Coefficients, &'static str)> = ["a0", "a1", "b1", "c1", "d1", "a2"]
-        .iter()
-        .enumerate()
-        .map(|(t, &name)| {
-            let mut c = [0.0; 6];
-            c[t] = 1.0;
-            if t == 2 {
-                // b′ = (b1 − a1)/8 alone
-                c[2] = 8.0;
-            }
-            (
-                H2Coefficients::new(c[0], c[1], c[2], c[3], c[4], c[5]),
-                name,
-            )
-        })
-        .collect();
-    sets.push((
-        H2Coefficients::new(1.0, 1000.0, 100.0, 1.0, 1.0, 1.0),
-        "thesis",
-    ));
-    sets
-}
-
 fn bent_sphere(seed: u64) -> (Vec<[u32; 3]>, Vec<f64>) {
     let sphere = icosphere(2, 1.0);
     let mut rng = StdRng::seed_from_u64(seed);
@@ -69,7 +46,7 @@ fn matrix_is_the_quadratic_form_of_the_inner_product() {
     let n = q.len() / 3;
     let mut rng = StdRng::seed_from_u64(9);
     let h: Vec<f64> = (0..3 * n).map(|_| rng.random_range(-1.0..1.0)).collect();
-    for (coefficients, name) in coefficient_sets() {
+    for (coefficients, name) in common::coefficient_sets() {
         let metric = H2Metric::new(&faces, n, coefficients, Discretization::Standard).unwrap();
         let pattern = metric.matrix_pattern().unwrap();
         let values = metric.matrix_values(&pattern, &q);

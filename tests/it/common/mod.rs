@@ -1,5 +1,6 @@
 //! Helpers shared by several integration-test modules (`use crate::common;`).
 
+use elastica::energy::h2::H2Coefficients;
 use elastica::energy::varifold::{OrientationKernel, SpatialKernel, VarifoldParams};
 
 /// Every orientation kernel, with the parameters the varifold tests use.
@@ -53,4 +54,29 @@ pub fn rotation(axis: [f64; 3], angle: f64) -> [[f64; 3]; 3] {
             c + z * z * (1.0 - c),
         ],
     ]
+}
+
+/// H2 coefficient sets: every term alone (b′ = (b1 − a1)/8 alone as b1 = 8), then all six.
+pub fn coefficient_sets() -> Vec<(H2Coefficients, &'static str)> {
+    let mut sets: Vec<(H2Coefficients, &'static str)> = ["a0", "a1", "b1", "c1", "d1", "a2"]
+        .iter()
+        .enumerate()
+        .map(|(t, &name)| {
+            let mut c = [0.0; 6];
+            c[t] = 1.0;
+            if t == 2 {
+                // b′ = (b1 − a1)/8 alone
+                c[2] = 8.0;
+            }
+            (
+                H2Coefficients::new(c[0], c[1], c[2], c[3], c[4], c[5]),
+                name,
+            )
+        })
+        .collect();
+    sets.push((
+        H2Coefficients::new(1.0, 1000.0, 100.0, 1.0, 1.0, 1.0),
+        "thesis",
+    ));
+    sets
 }
