@@ -298,17 +298,9 @@ pub fn shoot<E: PathEnergy, M: FrameMap>(
     for k in 1..config.steps {
         let start = std::time::Instant::now();
         let (prev, cur) = (&coords[k - 1], &coords[k]);
-        let (_, c) = w.gradients(prev, cur);
-        let scale = norm(&c).max(f64::MIN_POSITIVE);
-        let guess: Vec<f64> = cur.iter().zip(prev).map(|(a, b)| 2.0 * a - b).collect();
-        let mut step = Step {
-            w: &w,
-            current: cur.clone(),
-            c,
-        };
         let (x, mut report) = match &newton {
             Some(newton) => newton.solve(&w, prev, cur, config),
-            None => least_squares_step(&*solver, &mut step, &guess, scale, config),
+            None => least_squares_step(&*solver, &w, prev, cur, config),
         };
         let residual = report.terms["relative_residual"];
         worst = worst.max(residual);
@@ -330,14 +322,23 @@ pub fn shoot<E: PathEnergy, M: FrameMap>(
     })
 }
 
-/// One step by a [`LeastSquaresMinimizer`] on `½|Φ|²`, stopped when `|Φ| ≤ tolerance · scale`.
+/// The step `z^{k−1} = prev → z^k = cur → z` by a [`LeastSquaresMinimizer`] on `½|Φ|²` from the
+/// linear extrapolation, stopped when `|Φ| ≤ tolerance · |∂_b W(z^{k−1}, z^k)|`.
 fn least_squares_step<E: PathEnergy, M: FrameMap>(
     solver: &dyn LeastSquaresMinimizer,
-    step: &mut Step<'_, '_, E, M>,
-    guess: &[f64],
-    scale: f64,
+    w: &StepEnergy<'_, E, M>,
+    prev: &[f64],
+    cur: &[f64],
     config: &ShootingConfig,
 ) -> (Vec<f64>, StageReport) {
+    let (_, c) = w.gradients(prev, cur);
+    let scale = norm(&c).max(f64::MIN_POSITIVE);
+    let guess: Vec<f64> = cur.iter().zip(prev).map(|(a, b)| 2.0 * a - b).collect();
+    let mut step = Step {
+        w,
+        current: cur.to_vec(),
+        c,
+    };
     let mut history = History::new();
     let mut stop_small = solvers::FnObserver(|r: &solvers::IterRecord| {
         // r.value = ½|Φ|²
@@ -351,7 +352,7 @@ fn least_squares_step<E: PathEnergy, M: FrameMap>(
         let mut obs = solvers::Observers::new()
             .with(&mut history)
             .with(&mut stop_small);
-        solver.minimize(step, guess, &mut obs)
+        solver.minimize(&mut step, &guess, &mut obs)
     };
     let residual = (2.0 * report.value).sqrt() / scale;
     let converged = residual <= config.tolerance;
