@@ -1,6 +1,7 @@
 //! Elastic shape analysis of triangulated surfaces: H2 Sobolev metrics, varifolds, geodesics.
 
 pub mod basis;
+pub mod bench;
 pub mod config;
 pub mod energy;
 pub mod error;

@@ -24,7 +24,9 @@ mod avx2;
 mod clusters;
 mod kernels;
 mod lanes;
+mod layout;
 mod op;
+mod pairs;
 mod symmetric;
 
 use std::sync::Arc;
@@ -36,7 +38,8 @@ use crate::error::Error;
 use crate::mesh::Mesh;
 use crate::mesh::geometry::FaceIndex;
 
-use op::{Prepared, VarifoldOp};
+use layout::{Frame, Prepared, prepare};
+use op::{Terms, VarifoldOp};
 
 /// The spatial kernel `k(x, y)` of a varifold.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -155,24 +158,24 @@ impl TargetData {
         let n = (centres.len() / 3).max(1) as f64;
         let origin: [f64; 3] =
             std::array::from_fn(|i| centres.iter().skip(i).step_by(3).sum::<f64>() / n);
-        let frame = op::Frame::new(&params, origin);
+        let frame = Frame::new(&params, origin);
         let mut data = TargetData {
             params,
             origin,
-            f64: op::prepare(&centres, &normals, &frame, |x| x),
-            f32: op::prepare(&centres, &normals, &frame, |x| x as f32),
+            f64: prepare(&centres, &normals, &frame, |x| x),
+            f32: prepare(&centres, &normals, &frame, |x| x as f32),
             self_term: 0.0,
         };
         if with_self {
-            let (value, _) = op::evaluate(
-                &params,
-                &centres,
-                &normals,
+            let (value, _) = op::evaluate(Terms {
+                params: &params,
+                centres: &centres,
+                normals: &normals,
                 origin,
-                Some((1.0, 0.0)),
-                None,
-                false,
-            );
+                self_weights: Some((1.0, 0.0)),
+                target: None,
+                want_grad: false,
+            });
             data.self_term = value;
         }
         Ok(data)
@@ -220,15 +223,15 @@ fn mesh_rows(mesh: &Mesh) -> Result<(Vec<f64>, Vec<f64>), Error> {
 pub fn inner_product(a: &Mesh, b: &Mesh, params: &VarifoldParams) -> Result<f64, Error> {
     let target = TargetData::new(b, *params, false)?;
     let (centres, normals) = mesh_rows(a)?;
-    let (value, _) = op::evaluate(
+    let (value, _) = op::evaluate(Terms {
         params,
-        &centres,
-        &normals,
-        target.origin,
-        None,
-        Some((&target, (1.0, 0.0))),
-        false,
-    );
+        centres: &centres,
+        normals: &normals,
+        origin: target.origin,
+        self_weights: None,
+        target: Some((&target, (1.0, 0.0))),
+        want_grad: false,
+    });
     Ok(value)
 }
 
@@ -255,8 +258,8 @@ pub fn pair_stats(
 ) -> Result<PairStats, Error> {
     let target = TargetData::new(target, *params, false)?;
     let (centres, normals) = mesh_rows(source)?;
-    let frame = op::Frame::new(params, target.origin);
-    let src = op::prepare(&centres, &normals, &frame, |x| x);
+    let frame = Frame::new(params, target.origin);
+    let src = prepare(&centres, &normals, &frame, |x| x);
     let work = op::work(params, &src, Some(1.0), &[(&target.f64, -2.0)]);
     let target_self = op::work(params, &target.f64, Some(1.0), &[]);
     let (s, t) = (

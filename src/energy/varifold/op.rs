@@ -1,133 +1,32 @@
 //! The fused pairwise varifold op: value and gradient of `D = ⟨S,S⟩ − 2⟨S,T⟩ + ⟨T,T⟩` in one
-//! pass over face pairs, nothing stored per pair.
+//! pass over face pairs, nothing stored per pair, and its driver [`evaluate`] (the weighted
+//! sums `Σ_terms w_v ⟨S, set⟩` and their gradients).
 //!
-//! Faces are laid out in the order of their [`Clusters`]. For `⟨S,T⟩` each task takes one leaf
-//! of source faces, collects the runs of target faces it must meet (all of them, or those the
-//! certified truncation keeps) and sums over them, two source faces at a time (the halves of a
-//! [`Two`]) against one vector of target faces; `⟨S,S⟩` goes over unordered pairs in
-//! [`symmetric`]. On `f64`/`f32` tapes with AVX2 and FMA the vectors hold 4 (`f64`) or 8
-//! (`f32`) faces and `exp` is a polynomial; otherwise (dual numbers, other CPUs) one face in the
-//! tape's scalar. Tasks are fixed by the data and their results are added in a fixed order:
-//! bit-identical for any number of threads.
+//! Faces are laid out in the order of their clusters (`layout`). For `⟨S,T⟩` each task takes
+//! one leaf of source faces, collects the runs of target faces it must meet (all of them, or
+//! those the certified truncation keeps) and sums over them, two source faces at a time (the
+//! halves of a [`Two`]) against one vector of target faces; `⟨S,S⟩` goes over unordered pairs
+//! in [`symmetric`], both built from the pieces in `pairs`. On `f64`/`f32` tapes with AVX2 and
+//! FMA the vectors hold 4 (`f64`) or 8 (`f32`) faces and `exp` is a polynomial; otherwise (dual
+//! numbers, other CPUs) one face in the tape's scalar. Tasks are fixed by the data and their
+//! results are added in a fixed order: bit-identical for any number of threads.
 
 use std::any::TypeId;
 use std::ops::Range;
 use std::sync::Arc;
 
 use autodiff::{CustomOp, Scalar, View};
-use num_traits::Float;
 use rayon::prelude::*;
 
-use super::clusters::{Clusters, LEAF};
+use super::clusters::LEAF;
 use super::kernels::{KernelPass, Orientation, Spatial, dispatch};
 use super::lanes::{Arith, Pack, Two};
 #[cfg(target_arch = "x86_64")]
 use super::lanes::{F32x8, F64x4};
+use super::layout::{Faces, Frame, Prepared, Set, prepare};
+use super::pairs::{First, Pair, ROW, Sums, Work, first_faces, first_pair, next_tile, tiles};
 use super::symmetric;
-use super::{Discretization, Precision, TargetData, VarifoldParams};
-
-/// Squared area below which `reference` mode clamps (areas below 1e-3).
-const REFERENCE_MIN_AREA2: f64 = 1e-6;
-
-/// Faces in slot order as structure-of-arrays: centres `c` relative to an origin in units of σ,
-/// normals `n = N/a` (unit, or shorter where `reference` clamps the area; 0 for a zero area),
-/// areas `a` and the slope `s` of the area, `∂a/∂N = s N`. Padding slots are faces of zero area
-/// at the origin.
-pub(super) struct Faces<E> {
-    pub c: [Vec<E>; 3],
-    pub n: [Vec<E>; 3],
-    pub area: Vec<E>,
-    pub slope: Vec<E>,
-}
-
-/// Areas of row-major area-normals: `standard`: `a = |N|`; `reference`: `a = max(|N|, 10⁻³)`
-/// as the published code (`√(max(|N|², 10⁻⁶))`, no slope when clamped). `(a, 1/a, slope)`.
-fn area_of<T: Scalar>(m: &[T], discretization: Discretization) -> (T, T, T) {
-    let n2 = m[0] * m[0] + m[1] * m[1] + m[2] * m[2];
-    if discretization == Discretization::Reference && n2 < T::cst(REFERENCE_MIN_AREA2) {
-        let a = T::cst(REFERENCE_MIN_AREA2.sqrt());
-        (a, Float::recip(a), T::zero())
-    } else if n2 > T::zero() {
-        let a = Float::sqrt(n2);
-        let inv = Float::recip(a);
-        (a, inv, inv)
-    } else {
-        (T::zero(), T::zero(), T::zero())
-    }
-}
-
-impl Faces<f64> {
-    /// The same faces in another scalar type.
-    pub fn cast<U: Scalar>(&self) -> Faces<U> {
-        let conv = |v: &Vec<f64>| v.iter().map(|&x| U::cst(x)).collect();
-        Faces {
-            c: std::array::from_fn(|i| conv(&self.c[i])),
-            n: std::array::from_fn(|i| conv(&self.n[i])),
-            area: conv(&self.area),
-            slope: conv(&self.slope),
-        }
-    }
-}
-
-impl<E: Copy + Default> Faces<E> {
-    /// From row-major `F × 3` centres and area-normals in original order, `convert` taking each
-    /// value (centres as `(c − origin)/σ`) to the stored type.
-    fn gather<T: Scalar>(
-        centres: &[T],
-        normals: &[T],
-        frame: &Frame,
-        order: &[u32],
-        convert: impl Fn(T) -> E,
-    ) -> Self {
-        let s = order.len();
-        let mut faces = Faces {
-            c: std::array::from_fn(|_| vec![E::default(); s]),
-            n: std::array::from_fn(|_| vec![E::default(); s]),
-            area: vec![E::default(); s],
-            slope: vec![E::default(); s],
-        };
-        for (slot, &f) in order.iter().enumerate() {
-            if f == u32::MAX {
-                continue;
-            }
-            let f = f as usize;
-            let m = &normals[3 * f..3 * f + 3];
-            let (a, inv, slope) = area_of(m, frame.discretization);
-            let inv_sigma = T::cst(frame.inv_sigma);
-            for i in 0..3 {
-                let c = (centres[3 * f + i] - T::cst(frame.origin[i])) * inv_sigma;
-                faces.c[i][slot] = convert(c);
-                faces.n[i][slot] = convert(m[i] * inv);
-            }
-            faces.area[slot] = convert(a);
-            faces.slope[slot] = convert(slope);
-        }
-        faces
-    }
-}
-
-/// Face centres and areas in `f64` (for the clusters), from row-major inputs of any scalar.
-pub(super) fn centres_and_areas<T: Scalar>(
-    centres: &[T],
-    normals: &[T],
-    discretization: Discretization,
-) -> (Vec<[f64; 3]>, Vec<f64>) {
-    let c = centres
-        .chunks_exact(3)
-        .map(|c| [c[0].re(), c[1].re(), c[2].re()])
-        .collect();
-    let a = normals
-        .chunks_exact(3)
-        .map(|m| area_of(&[m[0].re(), m[1].re(), m[2].re()], discretization).0)
-        .collect();
-    (c, a)
-}
-
-/// A face set: its clusters and its faces in slot order.
-pub(super) struct Set<'a, E> {
-    pub clusters: &'a Clusters,
-    pub faces: &'a Faces<E>,
-}
+use super::{Precision, TargetData, VarifoldParams};
 
 /// A face set with its weights `(w_v, w_g)`.
 type Weighted<'a, E> = (Set<'a, E>, (f64, f64));
@@ -140,156 +39,15 @@ pub(super) struct Term<'a, E> {
     pub grad_weight: f64,
 }
 
-/// What a pass does: kernel evaluations (real faces only), the ordered pairs whose kernel
-/// values it sums (twice the evaluations of the symmetric self term) and the bound on what the
-/// truncation drops from the weighted value, `Σ |w_v| k(d²) M_P M_Q`.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub(super) struct Work {
-    pub pairs: u64,
-    pub covered: u64,
-    pub dropped_bound: f64,
-}
-
-impl Work {
-    pub fn add(&mut self, other: Work) {
-        self.pairs += other.pairs;
-        self.covered += other.covered;
-        self.dropped_bound += other.dropped_bound;
-    }
-}
-
-/// Per source slot: value, ∂/∂c (3), ∂/∂N (3).
-pub(super) const ROW: usize = 7;
-/// Target slots summed in the pair loop's arithmetic before the sums are added in `Sum`
-/// (`f64` for lanes) — also the block kept in cache across a leaf's faces.
-pub(super) const TILE: usize = 512;
-
-/// `run` cut into pieces of at most [`TILE`] slots.
-pub(super) fn tiles(run: Range<usize>) -> impl Iterator<Item = Range<usize>> {
-    run.clone()
-        .step_by(TILE)
-        .map(move |start| start..(start + TILE).min(run.end))
-}
-
-/// Sets `tile` to the next pieces of `pieces` holding up to [`TILE`] slots (whole pieces, the
-/// last one crossing the limit); false when none is left. A tile of target slots stays in
-/// cache across the faces of a source leaf, and sums over a tile stay in the pair loop's
-/// arithmetic.
-pub(super) fn next_tile(
-    pieces: &mut impl Iterator<Item = Range<usize>>,
-    tile: &mut Vec<Range<usize>>,
-) -> bool {
-    tile.clear();
-    let mut size = 0;
-    for piece in pieces.by_ref() {
-        size += piece.len();
-        tile.push(piece);
-        if size >= TILE {
-            break;
+impl<'a, E> Term<'a, E> {
+    /// `set` with its weights `(w_v, w_g)`.
+    fn new(set: Set<'a, E>, (value_weight, grad_weight): (f64, f64)) -> Self {
+        Term {
+            set,
+            value_weight,
+            grad_weight,
         }
     }
-    !tile.is_empty()
-}
-
-/// Over a run of faces `g` (`ρ`, `d`, `u` of the pair with the source face): `Σ k a_g ζ`,
-/// `Σ k' a_g ζ d`, `Σ k a_g ζ' n_g` and `Σ k a_g (ζ − u ζ')` (see `kernels`).
-#[derive(Clone, Copy)]
-pub(super) struct Sums<P> {
-    pub value: P,
-    pub dc: [P; 3],
-    pub dn: [P; 3],
-    pub da: P,
-}
-
-impl<P: Arith> Sums<P> {
-    #[inline(always)]
-    pub fn zero() -> Self {
-        Sums {
-            value: P::zero(),
-            dc: [P::zero(); 3],
-            dn: [P::zero(); 3],
-            da: P::zero(),
-        }
-    }
-}
-
-impl<P: Pack> Sums<Two<P>> {
-    /// The sums of the two first faces (the halves) added to theirs.
-    #[inline(always)]
-    pub fn split_into(self, (s0, s1): (&mut Sums<P::Sum>, &mut Sums<P::Sum>)) {
-        macro_rules! split {
-            ($($field:tt)*) => {{
-                let (x, y) = self.$($field)*.halves();
-                s0.$($field)* += x.reduce();
-                s1.$($field)* += y.reduce();
-            }};
-        }
-        split!(value);
-        split!(da);
-        for i in 0..3 {
-            split!(dc[i]);
-            split!(dn[i]);
-        }
-    }
-}
-
-/// Two first faces of pairs, broadcast in the halves of a [`Two`]: scaled centres, unit
-/// normals and areas times their share (1; ½ on a leaf's own block in the self term; 0 for a
-/// missing face).
-pub(super) struct First<P> {
-    pub c: [Two<P>; 3],
-    pub n: [Two<P>; 3],
-    pub a: Two<P>,
-}
-
-impl<P: Pack> First<P> {
-    /// Faces `f.0` and `f.1` of `faces`, their areas times `share`.
-    #[inline(always)]
-    pub fn new(faces: &Faces<P::Elem>, f: (usize, usize), share: (P, P)) -> Self {
-        // (No closures: they would not inherit the caller's target features.)
-        macro_rules! both {
-            ($column:expr) => {
-                Two::new(P::splat($column[f.0]), P::splat($column[f.1]))
-            };
-        }
-        let (a0, a1) = both!(faces.area).halves();
-        First {
-            c: [both!(faces.c[0]), both!(faces.c[1]), both!(faces.c[2])],
-            n: [both!(faces.n[0]), both!(faces.n[1]), both!(faces.n[2])],
-            a: Two::new(a0 * share.0, a1 * share.1),
-        }
-    }
-}
-
-/// The first faces of a leaf taken two at a time from `slot` (`left` real faces from there)
-/// and their shares: `(slot, slot + 1)`, or `slot` twice with the second share `none`.
-#[inline(always)]
-pub(super) fn first_pair<P: Copy>(
-    slot: usize,
-    left: usize,
-    share: P,
-    none: P,
-) -> ((usize, usize), (P, P)) {
-    if left >= 2 {
-        ((slot, slot + 1), (share, share))
-    } else {
-        ((slot, slot), (share, none))
-    }
-}
-
-/// The first slot and the count (2, or 1 for the last of an odd leaf) of each [`first_pair`]
-/// of a leaf from `slot` with `n_real` real faces.
-pub(super) fn first_faces(slot: usize, n_real: usize) -> impl Iterator<Item = (usize, usize)> {
-    (0..n_real)
-        .step_by(2)
-        .map(move |i| (slot + i, (n_real - i).min(2)))
-}
-
-/// One vector of second faces read from `column` at `g`, in both halves.
-#[inline(always)]
-pub(super) fn load_both<P: Pack>(column: &[P::Elem], g: usize) -> Two<P> {
-    let v = P::load(column, g);
-    Two::new(v, v)
 }
 
 /// A pass over the source leaves: the source set, the weights `(w_v, w_g)` of its self term
@@ -319,57 +77,6 @@ fn collect_runs<E, K: Spatial>(
         pairs: 0,
         covered: 0,
         dropped_bound: term.value_weight.abs() * dropped,
-    }
-}
-
-/// What the pair loops share for two first faces against one vector of second faces at `g`:
-/// `d = c_f − c_g` (scaled), `(k, k'/k)` at `ρ = |d|²`, the second faces' normals, `(ζ, ζ',
-/// ζ − u ζ')` of their cosine and their areas.
-pub(super) struct Pair<B> {
-    pub d: [Two<B>; 3],
-    pub k: Two<B>,
-    pub ratio: Two<B>,
-    pub ng: [Two<B>; 3],
-    pub zeta: Two<B>,
-    pub dzeta: Two<B>,
-    pub tangential: Two<B>,
-    pub area: Two<B>,
-}
-
-impl<B: Pack> Pair<B> {
-    #[inline(always)]
-    pub fn new<K: Spatial, Z: Orientation>(
-        k: K,
-        z: Z,
-        f: &First<B>,
-        set: &Faces<B::Elem>,
-        g: usize,
-    ) -> Self {
-        macro_rules! load {
-            ($column:expr) => {
-                load_both::<B>(&$column, g)
-            };
-        }
-        let d = [
-            f.c[0] - load!(set.c[0]),
-            f.c[1] - load!(set.c[1]),
-            f.c[2] - load!(set.c[2]),
-        ];
-        let rho = d[0].mul_add(d[0], d[1].mul_add(d[1], d[2] * d[2]));
-        let (k, ratio) = k.eval(rho);
-        let ng = [load!(set.n[0]), load!(set.n[1]), load!(set.n[2])];
-        let u = f.n[0].mul_add(ng[0], f.n[1].mul_add(ng[1], f.n[2] * ng[2]));
-        let (zeta, dzeta, tangential) = z.eval(u);
-        Pair {
-            d,
-            k,
-            ratio,
-            ng,
-            zeta,
-            dzeta,
-            tangential,
-            area: load!(set.area),
-        }
     }
 }
 
@@ -574,52 +281,6 @@ impl<P: Pack<Sum = f64>> KernelPass for LanePass<'_, P> {
     }
 }
 
-/// A prepared face set of one precision: its faces and clusters.
-pub(super) struct Prepared<E> {
-    pub clusters: Clusters,
-    pub faces: Faces<E>,
-}
-
-impl<E> Prepared<E> {
-    pub fn set(&self) -> Set<'_, E> {
-        Set {
-            clusters: &self.clusters,
-            faces: &self.faces,
-        }
-    }
-}
-
-/// Where a pass puts its faces: centres become `(c − origin)/σ`; areas by `discretization`.
-#[derive(Clone, Copy, Debug)]
-pub(super) struct Frame {
-    pub origin: [f64; 3],
-    pub inv_sigma: f64,
-    pub discretization: Discretization,
-}
-
-impl Frame {
-    pub fn new(params: &VarifoldParams, origin: [f64; 3]) -> Self {
-        Frame {
-            origin,
-            inv_sigma: params.sigma.recip(),
-            discretization: params.discretization,
-        }
-    }
-}
-
-/// Prepares row-major centres and area-normals of any scalar in `E`.
-pub(super) fn prepare<T: Scalar, E: Copy + Default>(
-    centres: &[T],
-    normals: &[T],
-    frame: &Frame,
-    convert: impl Fn(T) -> E,
-) -> Prepared<E> {
-    let (c, a) = centres_and_areas(centres, normals, frame.discretization);
-    let clusters = Clusters::new(&c, &a);
-    let faces = Faces::gather(centres, normals, frame, &clusters.order, convert);
-    Prepared { clusters, faces }
-}
-
 /// The squared distance beyond which the truncation `τ` skips blocks (∞ for `τ = 0`).
 pub(super) fn cutoff2(params: &VarifoldParams) -> f64 {
     struct Cutoff(f64);
@@ -636,28 +297,42 @@ pub(super) fn cutoff2(params: &VarifoldParams) -> f64 {
     dispatch(params, Cutoff(params.truncation))
 }
 
-/// `(Σ_terms w_v ⟨S, set⟩, ∂/∂(centres, area-normals) of Σ_terms w_g ⟨S, set⟩)` for a source
-/// given row-major in `T` (centres taken relative to `origin`); the sets are the source itself
-/// and the target, each optional with its weights `(w_v, w_g)`. Gradient in original face
-/// order, `F × 3` centres then `F × 3` normals.
-pub(super) fn evaluate<T: Scalar>(
-    params: &VarifoldParams,
-    centres: &[T],
-    normals: &[T],
-    origin: [f64; 3],
-    self_weights: Option<(f64, f64)>,
-    target: Option<(&TargetData, (f64, f64))>,
-    want_grad: bool,
-) -> (T, Option<Vec<T>>) {
+/// What one [`evaluate`] sums: a source given row-major in `T` and the sets it is paired with
+/// (the source itself and the target), each optional with its weights `(w_v, w_g)`.
+pub(super) struct Terms<'a, T> {
+    /// Kernels, σ, discretisation, precision and truncation.
+    pub params: &'a VarifoldParams,
+    /// The source's face centres, row-major `F × 3` (unit).
+    pub centres: &'a [T],
+    /// The source's face area-normals, row-major `F × 3` (unit²).
+    pub normals: &'a [T],
+    /// The point the centres are taken relative to (unit): the target's mean face centre.
+    pub origin: [f64; 3],
+    /// Weights `(w_v, w_g)` of the self term `⟨S,S⟩` (summed by [`symmetric`]); `None` leaves
+    /// it out.
+    pub self_weights: Option<(f64, f64)>,
+    /// The target `T` and the weights `(w_v, w_g)` of `⟨S,T⟩`; `None` leaves it out.
+    pub target: Option<(&'a TargetData, (f64, f64))>,
+    /// Whether to form the gradient (else it is `None`).
+    pub want_grad: bool,
+}
+
+/// `(Σ_terms w_v ⟨S, set⟩, ∂/∂(centres, area-normals) of Σ_terms w_g ⟨S, set⟩)` over the
+/// [`Terms`]. Gradient in original face order, `F × 3` centres then `F × 3` normals.
+pub(super) fn evaluate<T: Scalar>(terms: Terms<'_, T>) -> (T, Option<Vec<T>>) {
+    let Terms {
+        params,
+        centres,
+        normals,
+        origin,
+        self_weights,
+        target,
+        want_grad,
+    } = terms;
     let primal =
         TypeId::of::<T>() == TypeId::of::<f64>() || TypeId::of::<T>() == TypeId::of::<f32>();
     let frame = Frame::new(params, origin);
     let cut = cutoff2(params);
-    let term = |set, (value_weight, grad_weight): (f64, f64)| Term {
-        set,
-        value_weight,
-        grad_weight,
-    };
     #[cfg(target_arch = "x86_64")]
     let lanes = primal && has_lanes();
     #[cfg(not(target_arch = "x86_64"))]
@@ -686,7 +361,7 @@ pub(super) fn evaluate<T: Scalar>(
         let cast = target.map(|(t, w)| (&t.f64.clusters, t.f64.faces.cast::<T>(), w));
         let terms: Vec<_> = cast
             .iter()
-            .map(|(clusters, faces, w)| term(Set { clusters, faces }, *w))
+            .map(|(clusters, faces, w)| Term::new(Set { clusters, faces }, *w))
             .collect();
         let job = Job {
             source: src.set(),
@@ -726,11 +401,7 @@ fn lane_pass<P: Pack<Sum = f64>>(
 ) -> Vec<f64> {
     let terms: Vec<_> = target
         .into_iter()
-        .map(|(set, (value_weight, grad_weight))| Term {
-            set,
-            value_weight,
-            grad_weight,
-        })
+        .map(|(set, weights)| Term::new(set, weights))
         .collect();
     let job = Job {
         source: src.set(),
@@ -795,11 +466,7 @@ pub(super) fn work(
     }
     let terms: Vec<Term<'_, f64>> = sets
         .iter()
-        .map(|&(set, value_weight)| Term {
-            set: set.set(),
-            value_weight,
-            grad_weight: 0.0,
-        })
+        .map(|&(set, value_weight)| Term::new(set.set(), (value_weight, 0.0)))
         .collect();
     let job = Job {
         source: source.set(),
@@ -829,15 +496,15 @@ impl<T: Scalar> CustomOp<T> for VarifoldOp {
     }
 
     fn forward(&self, inputs: &[View<'_, T>], out: &mut [T], saved: &mut Vec<T>) {
-        let (value, grad) = evaluate(
-            &self.target.params,
-            inputs[0].data,
-            inputs[1].data,
-            self.target.origin,
-            Some((1.0, 2.0)),
-            Some((&self.target, (-2.0, -2.0))),
-            true,
-        );
+        let (value, grad) = evaluate(Terms {
+            params: &self.target.params,
+            centres: inputs[0].data,
+            normals: inputs[1].data,
+            origin: self.target.origin,
+            self_weights: Some((1.0, 2.0)),
+            target: Some((&self.target, (-2.0, -2.0))),
+            want_grad: true,
+        });
         *saved = grad.unwrap_or_default();
         out[0] = value + T::cst(self.target.self_term);
     }

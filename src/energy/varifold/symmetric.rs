@@ -27,9 +27,8 @@ use rayon::prelude::*;
 use super::clusters::{Clusters, LEAF};
 use super::kernels::{Orientation, Spatial};
 use super::lanes::{Arith, Pack, Two};
-use super::op::{
-    Faces, First, Pair, ROW, Set, Sums, Work, first_faces, first_pair, next_tile, tiles,
-};
+use super::layout::{Faces, Set};
+use super::pairs::{First, Pair, ROW, Sums, Work, first_faces, first_pair, next_tile, tiles};
 
 /// Runs of consecutive leaves the source is cut into; `GROUPS (GROUPS + 1) / 2` tasks.
 const GROUPS: usize = 16;
