@@ -16,7 +16,7 @@
 //! [`StopCriteria`]: crate::options::StopCriteria
 
 use std::cell::RefCell;
-use std::time::Instant;
+use std::ops::ControlFlow::{Break, Continue};
 
 use argmin::core::{
     CostFunction, Error, Executor, Gradient, IterState, KV, Problem, Solver, State,
@@ -29,10 +29,11 @@ use argmin::solver::quasinewton::LBFGS;
 
 use crate::minimizer::{Minimizer, MinimizerError, reject_bounds};
 use crate::objective::{Objective, assert_len};
-use crate::observer::{IterRecord, Observer};
-use crate::options::{MinimizerOptions, relative_decrease};
+use crate::observer::Observer;
+use crate::options::MinimizerOptions;
 use crate::report::{Report, StopReason};
-use crate::vector::{all_finite, distance, norm_inf};
+use crate::run::Run;
+use crate::vector::{all_finite, distance};
 
 type State64 = IterState<Vec<f64>, Vec<f64>, (), (), (), f64>;
 type LineSearch = MoreThuenteLineSearch<Vec<f64>, Vec<f64>, f64>;
@@ -82,7 +83,7 @@ impl Minimizer for ArgminLbfgs {
     fn minimize(&self, obj: &mut dyn Objective, x0: &[f64], observer: &mut dyn Observer) -> Report {
         assert_len("ArgminLbfgs::minimize", "x0", x0.len(), obj.dim());
         let solver = LBFGS::new(line_search(&self.options), self.options.memory);
-        run(solver, &self.options, obj, x0, observer)
+        solve(solver, &self.options, obj, x0, observer)
     }
 }
 
@@ -96,7 +97,7 @@ impl Minimizer for ArgminCg {
         let solver =
             NonlinearConjugateGradient::new(line_search(&self.options), PolakRibierePlus {})
                 .restart_orthogonality(0.1);
-        run(solver, &self.options, obj, x0, observer)
+        solve(solver, &self.options, obj, x0, observer)
     }
 }
 
@@ -115,17 +116,13 @@ enum Refusal {
 /// it is still readable when argmin returns an error.
 struct Shared<'o> {
     obj: &'o mut dyn Objective,
-    /// Memoised point, value and gradient (`None` before the first evaluation).
-    cache: Option<(Vec<f64>, f64, Vec<f64>)>,
-    evaluations: usize,
-    /// `stop.max_evaluations`.
-    max_evaluations: usize,
+    /// Memoised point, value and gradient.
+    cache: (Vec<f64>, f64, Vec<f64>),
     /// Evaluations allowed in total so far (global limit or end of this line search's budget).
     limit: usize,
     refusal: Option<Refusal>,
-    /// Last accepted iterate.
-    accepted: Option<(Vec<f64>, f64, Vec<f64>)>,
-    iterations: usize,
+    /// The iterate argmin last accepted, the counters and our stop tests.
+    run: Run<'o>,
     /// Set when our stop test ended the run.
     decided: Option<StopReason>,
 }
@@ -133,17 +130,16 @@ struct Shared<'o> {
 impl Shared<'_> {
     /// Makes the cache hold f and ∇f at `x`, evaluating if needed.
     fn ensure(&mut self, x: &[f64]) -> Result<(), Error> {
-        if let Some((cx, cf, cg)) = &self.cache
-            && cx.as_slice() == x
-        {
+        let (cx, cf, cg) = &mut self.cache;
+        if cx.as_slice() == x {
             return if cf.is_finite() && all_finite(cg) {
                 Ok(())
             } else {
                 Err(Error::new(Refusal::NonFinite))
             };
         }
-        if self.evaluations >= self.limit {
-            let refusal = if self.evaluations >= self.max_evaluations {
+        if self.run.budget.used() >= self.limit {
+            let refusal = if self.run.budget.left() == 0 {
                 Refusal::MaxEvaluations
             } else {
                 Refusal::LineSearchEvaluations
@@ -151,17 +147,11 @@ impl Shared<'_> {
             self.refusal = Some(refusal);
             return Err(Error::new(refusal));
         }
-        let (mut cx, mut cg) = match self.cache.take() {
-            Some((cx, _, cg)) => (cx, cg),
-            None => (Vec::new(), vec![0.0; x.len()]),
-        };
         cx.clear();
         cx.extend_from_slice(x);
-        let f = self.obj.eval(x, Some(&mut cg));
-        self.evaluations += 1;
-        let finite = f.is_finite() && all_finite(&cg);
-        self.cache = Some((cx, f, cg));
-        if finite {
+        *cf = self.obj.eval(x, Some(cg));
+        self.run.budget.count(1);
+        if cf.is_finite() && all_finite(cg) {
             Ok(())
         } else {
             self.refusal = Some(Refusal::NonFinite);
@@ -182,7 +172,7 @@ impl CostFunction for Memo<'_, '_> {
     fn cost(&self, x: &Vec<f64>) -> Result<f64, Error> {
         let mut s = self.shared.borrow_mut();
         s.ensure(x)?;
-        Ok(s.cache.as_ref().expect("ensured").1)
+        Ok(s.cache.1)
     }
 }
 
@@ -193,61 +183,32 @@ impl Gradient for Memo<'_, '_> {
     fn gradient(&self, x: &Vec<f64>) -> Result<Vec<f64>, Error> {
         let mut s = self.shared.borrow_mut();
         s.ensure(x)?;
-        Ok(s.cache.as_ref().expect("ensured").2.clone())
+        Ok(s.cache.2.clone())
     }
 }
 
-/// Wraps an argmin solver: after `init` and every `next_iter` it records the iterate, calls the
-/// observer and applies our stop criteria; before every `next_iter` it sets the line-search
-/// evaluation budget.
+/// Wraps an argmin solver: after every `next_iter` the run accepts the iterate (observer, stop
+/// criteria); before every `next_iter` it sets the line-search evaluation budget.
 struct Hook<'s, 'o, 'b, S> {
     inner: S,
     shared: &'s RefCell<Shared<'o>>,
     options: &'b MinimizerOptions,
-    observer: &'b mut dyn Observer,
-    start: Instant,
 }
 
 impl<S> Hook<'_, '_, '_, S> {
-    /// Records the state's iterate; returns it terminated if our criteria say stop.
-    fn after(&mut self, state: State64) -> State64 {
+    /// Accepts the state's iterate; returns it terminated if our criteria say stop.
+    fn after(&self, state: State64) -> State64 {
         let (Some(x), Some(g)) = (state.get_param(), state.get_gradient()) else {
             return state;
         };
-        let f = state.get_cost();
         let mut s = self.shared.borrow_mut();
-        let (f_prev, step_length) = match &s.accepted {
-            Some((px, pf, _)) => (Some(*pf), distance(px, x)),
-            None => (None, 0.0),
-        };
-        if f_prev.is_some() {
-            s.iterations += 1;
-        }
-        s.accepted = Some((x.clone(), f, g.clone()));
-        let gnorm = norm_inf(g);
-        let (iterations, evaluations) = (s.iterations, s.evaluations);
-        drop(s);
-        let control = self.observer.observe(&IterRecord {
-            iteration: iterations,
-            value: f,
-            gradient_norm: gnorm,
-            step_length,
-            evaluations,
-            seconds: self.start.elapsed().as_secs_f64(),
-        });
-        match self.options.stop.test(
-            f_prev.map(|fp| relative_decrease(fp, f)),
-            gnorm,
-            false,
-            control,
-            iterations,
-            evaluations,
-        ) {
-            Some(reason) => {
-                self.shared.borrow_mut().decided = Some(reason);
+        let step_length = distance(&s.run.x, x);
+        match s.run.accept(x, state.get_cost(), g, step_length, false) {
+            Break(reason) => {
+                s.decided = Some(reason);
                 state.terminate_with(TerminationReason::SolverExit(reason.as_str().to_owned()))
             }
-            None => state,
+            Continue(()) => state,
         }
     }
 }
@@ -265,8 +226,7 @@ where
         problem: &mut Problem<Memo<'s, 'o>>,
         state: State64,
     ) -> Result<(State64, Option<KV>), Error> {
-        let (state, kv) = self.inner.init(problem, state)?;
-        Ok((self.after(state), kv))
+        self.inner.init(problem, state)
     }
 
     fn next_iter(
@@ -280,7 +240,7 @@ where
                 .options
                 .stop
                 .max_evaluations
-                .min(s.evaluations + self.options.line_search.max_evaluations);
+                .min(s.run.budget.used() + self.options.line_search.max_evaluations);
         }
         let (state, kv) = self.inner.next_iter(problem, state)?;
         if state.terminated() {
@@ -291,36 +251,34 @@ where
     }
 }
 
-/// Runs `solver` through argmin's `Executor` and builds our report from the shared record.
-fn run<'o, S>(
+/// Runs `solver` through argmin's `Executor` from x0, where our run has begun (so argmin finds
+/// x0 in the memo), and reports from the shared record.
+fn solve<'o, S>(
     solver: S,
-    options: &MinimizerOptions,
+    options: &'o MinimizerOptions,
     obj: &'o mut dyn Objective,
     x0: &[f64],
-    observer: &mut dyn Observer,
+    observer: &'o mut dyn Observer,
 ) -> Report
 where
     for<'s> S: Solver<Memo<'s, 'o>, State64>,
 {
-    let start = Instant::now();
-    let max_evaluations = options.stop.max_evaluations;
+    let mut run = Run::new(&options.stop, observer);
+    if let Break(reason) = run.begin(x0, |x, g| obj.eval(x, Some(g))) {
+        return run.finish(reason);
+    }
     let shared = RefCell::new(Shared {
         obj,
-        cache: None,
-        evaluations: 0,
-        max_evaluations,
-        limit: max_evaluations,
+        cache: (run.x.clone(), run.value, run.g.clone()),
+        limit: options.stop.max_evaluations,
         refusal: None,
-        accepted: None,
-        iterations: 0,
+        run,
         decided: None,
     });
     let hook = Hook {
         inner: solver,
         shared: &shared,
         options,
-        observer,
-        start,
     };
     let memo = Memo { shared: &shared };
     // Ok or Err, the outcome is read from `shared`: argmin drops its state on errors.
@@ -337,18 +295,5 @@ where
             Some(Refusal::LineSearchEvaluations) | None => None,
         })
         .unwrap_or(StopReason::LineSearchFailed);
-    let (x, value, g) = match (s.accepted, s.cache) {
-        (Some(accepted), _) => accepted,
-        (None, Some((_, f, g))) => (x0.to_vec(), f, g),
-        (None, None) => (x0.to_vec(), f64::NAN, vec![f64::NAN; x0.len()]),
-    };
-    Report {
-        stop_reason,
-        iterations: s.iterations,
-        evaluations: s.evaluations,
-        value,
-        gradient_norm: norm_inf(&g),
-        seconds: start.elapsed().as_secs_f64(),
-        x,
-    }
+    s.run.finish(stop_reason)
 }

@@ -2,21 +2,23 @@
 //! [`DirectionRule`].
 //!
 //! Each iteration: d = rule's direction (must satisfy ∇fᵀd < 0, else the rule is reset to
-//! steepest descent), strong-Wolfe search along d, accept, test the [`StopCriteria`].
+//! steepest descent), strong-Wolfe search along d, accept (the [`Run`] observes and tests the
+//! [`StopCriteria`]).
 //! On a line-search failure the rule is reset and the iteration retried from the same point;
 //! a failure right after a reset ends the solve (`NonFinite` if the search met non-finite values,
 //! else `LineSearchFailed`), keeping the last accepted iterate.
 //!
 //! [`StopCriteria`]: crate::options::StopCriteria
 
-use std::time::Instant;
+use std::ops::ControlFlow::Break;
 
-use crate::line_search::{FailureKind, LineSearchWork, strong_wolfe};
+use crate::line_search::LineSearchWork;
 use crate::objective::{Objective, assert_len};
-use crate::observer::{IterRecord, Observer};
-use crate::options::{LineSearchOptions, StopCriteria, relative_decrease};
-use crate::report::{Report, StopReason};
-use crate::vector::{all_finite, dot, norm_inf, norm2};
+use crate::observer::Observer;
+use crate::options::{LineSearchOptions, StopCriteria};
+use crate::report::Report;
+use crate::run::Run;
+use crate::vector::{dot, norm2};
 
 /// Data of an accepted step handed to [`DirectionRule::accepted`].
 pub(crate) struct AcceptedStep<'a> {
@@ -55,118 +57,39 @@ pub(crate) fn minimize(
     stop: &StopCriteria,
     line_search: &LineSearchOptions,
 ) -> Report {
-    let start = Instant::now();
     let n = obj.dim();
     assert_len(name, "x0", x0.len(), n);
-    let mut x = x0.to_vec();
-    let mut g = vec![0.0; n];
-    let mut f = obj.eval(&x, Some(&mut g));
-    let mut evaluations = 1;
-    let mut iterations = 0;
-    let mut gnorm = norm_inf(&g);
-    let report = |stop_reason, iterations, evaluations, value, gradient_norm, x: Vec<f64>| Report {
-        stop_reason,
-        iterations,
-        evaluations,
-        value,
-        gradient_norm,
-        seconds: start.elapsed().as_secs_f64(),
-        x,
-    };
-    if !f.is_finite() || !all_finite(&g) {
-        return report(StopReason::NonFinite, 0, evaluations, f, gnorm, x);
-    }
-    let control = observer.observe(&IterRecord {
-        iteration: 0,
-        value: f,
-        gradient_norm: gnorm,
-        step_length: 0.0,
-        evaluations,
-        seconds: start.elapsed().as_secs_f64(),
-    });
-    if let Some(reason) = stop.test(None, gnorm, false, control, iterations, evaluations) {
-        return report(reason, iterations, evaluations, f, gnorm, x);
-    }
-
-    let mut d = vec![0.0; n];
-    let mut s = vec![0.0; n];
-    let mut y = vec![0.0; n];
-    let mut work = LineSearchWork::new(n);
-    loop {
-        let mut alpha0 = rule.direction(&g, &mut d, &mut |r, z| obj.precondition(&x, r, z));
-        let mut slope0 = dot(&g, &d);
-        if !(slope0 < 0.0 && slope0.is_finite() && alpha0 > 0.0 && alpha0.is_finite()) {
-            rule.reset();
-            alpha0 = rule.direction(&g, &mut d, &mut |_, _| false);
-            slope0 = dot(&g, &d);
-        }
-        let budget = line_search
-            .max_evaluations
-            .min(stop.max_evaluations - evaluations);
-        match strong_wolfe(
-            obj,
-            &x,
-            f,
-            &d,
-            slope0,
-            alpha0,
-            budget,
-            line_search,
-            &mut work,
-        ) {
-            Ok(step) => {
-                evaluations += step.evaluations;
-                for i in 0..n {
-                    s[i] = work.x[i] - x[i];
-                    y[i] = work.g[i] - g[i];
-                }
-                rule.accepted(&AcceptedStep {
-                    s: &s,
-                    y: &y,
-                    alpha: step.alpha,
-                    slope0,
-                });
-                std::mem::swap(&mut x, &mut work.x);
-                std::mem::swap(&mut g, &mut work.g);
-                let f_prev = f;
-                f = step.value;
-                gnorm = norm_inf(&g);
-                iterations += 1;
-                let control = observer.observe(&IterRecord {
-                    iteration: iterations,
-                    value: f,
-                    gradient_norm: gnorm,
-                    step_length: norm2(&s),
-                    evaluations,
-                    seconds: start.elapsed().as_secs_f64(),
-                });
-                let decrease = relative_decrease(f_prev, f);
-                if let Some(reason) = stop.test(
-                    Some(decrease),
-                    gnorm,
-                    false,
-                    control,
-                    iterations,
-                    evaluations,
-                ) {
-                    return report(reason, iterations, evaluations, f, gnorm, x);
-                }
+    Run::new(stop, observer).execute(|run| {
+        run.begin(x0, |x, g| obj.eval(x, Some(g)))?;
+        let mut d = vec![0.0; n];
+        let mut s = vec![0.0; n];
+        let mut y = vec![0.0; n];
+        let mut work = LineSearchWork::new(n);
+        loop {
+            let mut alpha0 =
+                rule.direction(&run.g, &mut d, &mut |r, z| obj.precondition(&run.x, r, z));
+            let mut slope0 = dot(&run.g, &d);
+            if !(slope0 < 0.0 && slope0.is_finite() && alpha0 > 0.0 && alpha0.is_finite()) {
+                rule.reset();
+                alpha0 = rule.direction(&run.g, &mut d, &mut |_, _| false);
+                slope0 = dot(&run.g, &d);
             }
-            Err(failure) => {
-                evaluations += failure.evaluations;
-                let reason = if failure.kind == FailureKind::MaxEvaluations
-                    && evaluations >= stop.max_evaluations
-                {
-                    StopReason::MaxEvaluations
-                } else if rule.reset() {
-                    continue;
-                } else if failure.saw_non_finite {
-                    StopReason::NonFinite
-                } else {
-                    StopReason::LineSearchFailed
-                };
-                return report(reason, iterations, evaluations, f, gnorm, x);
+            let step = match run.line_search(obj, &d, slope0, alpha0, line_search, &mut work)? {
+                Ok(step) => step,
+                Err(_) if rule.reset() => continue,
+                Err(failure) => return Break(failure.stop_reason()),
+            };
+            for i in 0..n {
+                s[i] = work.x[i] - run.x[i];
+                y[i] = work.g[i] - run.g[i];
             }
+            rule.accepted(&AcceptedStep {
+                s: &s,
+                y: &y,
+                alpha: step.alpha,
+                slope0,
+            });
+            run.accept(&work.x, step.value, &work.g, norm2(&s), false)?;
         }
-    }
+    })
 }

@@ -20,16 +20,17 @@
 //!
 //! [`LinearSolver`]: crate::options::LinearSolver
 
-use std::time::Instant;
+use std::ops::ControlFlow::Break;
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::line_search::{FailureKind, LineSearchWork, strong_wolfe};
+use crate::line_search::LineSearchWork;
 use crate::objective::{LeastSquares, LeastSquaresObjective, Objective, assert_len};
-use crate::observer::{IterRecord, Observer};
+use crate::observer::Observer;
 use crate::options::{LeastSquaresOptions, LineSearchOptions, LinearSolver, OptionError};
 use crate::report::{Report, StopReason};
-use crate::vector::{all_finite, axpy, dot, norm_inf, norm2};
+use crate::run::Run;
+use crate::vector::{all_finite, axpy, dot, norm2};
 
 /// A minimiser of a [`LeastSquares`] problem.
 pub trait LeastSquaresMinimizer {
@@ -304,38 +305,6 @@ fn small_step(xtol: f64, step: f64, x: &[f64]) -> bool {
     step <= xtol * (xtol + norm2(x))
 }
 
-/// Shared bookkeeping: clock, counters and report construction.
-struct Run {
-    start: Instant,
-    iterations: usize,
-    evaluations: usize,
-}
-
-impl Run {
-    fn record(&self, value: f64, gradient_norm: f64, step_length: f64) -> IterRecord {
-        IterRecord {
-            iteration: self.iterations,
-            value,
-            gradient_norm,
-            step_length,
-            evaluations: self.evaluations,
-            seconds: self.start.elapsed().as_secs_f64(),
-        }
-    }
-
-    fn report(&self, stop_reason: StopReason, value: f64, g: &[f64], x: Vec<f64>) -> Report {
-        Report {
-            stop_reason,
-            iterations: self.iterations,
-            evaluations: self.evaluations,
-            value,
-            gradient_norm: norm_inf(g),
-            seconds: self.start.elapsed().as_secs_f64(),
-            x,
-        }
-    }
-}
-
 impl LeastSquaresMinimizer for GaussNewton {
     fn name(&self) -> &'static str {
         "gauss-newton"
@@ -347,93 +316,42 @@ impl LeastSquaresMinimizer for GaussNewton {
         x0: &[f64],
         observer: &mut dyn Observer,
     ) -> Report {
-        let mut run = Run {
-            start: Instant::now(),
-            iterations: 0,
-            evaluations: 0,
-        };
         let (m, n) = problem.dims();
         assert_len("GaussNewton::minimize", "x0", x0.len(), n);
-        let stop = &self.options.stop;
         let mut normal = Normal::new(&self.options, m, n);
         let mut obj = LeastSquaresObjective::new(problem);
-        let mut x = x0.to_vec();
-        let mut g = vec![0.0; n];
-        let mut f = obj.eval(&x, Some(&mut g));
-        run.evaluations = 1;
-        if !f.is_finite() || !all_finite(&g) {
-            return run.report(StopReason::NonFinite, f, &g, x);
-        }
-        let mut r = obj.last_residual().to_vec();
-        let control = observer.observe(&run.record(f, norm_inf(&g), 0.0));
-        if let Some(reason) = stop.test(None, norm_inf(&g), false, control, 0, 1) {
-            return run.report(reason, f, &g, x);
-        }
-        let mut p = vec![0.0; n];
-        let mut work = LineSearchWork::new(n);
-        loop {
-            let jac = normal.linearize(obj.problem_mut(), &x);
-            normal.solve(obj.problem_mut(), &jac, &x, &r, &g, 0.0, &mut p);
-            let mut slope0 = dot(&g, &p);
-            if !(slope0 < 0.0 && slope0.is_finite()) {
-                for (pi, gi) in p.iter_mut().zip(&g) {
-                    *pi = -gi;
-                }
-                slope0 = -dot(&g, &g);
-            }
-            let budget = self
-                .line_search
-                .max_evaluations
-                .min(stop.max_evaluations - run.evaluations);
-            match strong_wolfe(
-                &mut obj,
-                &x,
-                f,
-                &p,
-                slope0,
-                1.0,
-                budget,
-                &self.line_search,
-                &mut work,
-            ) {
-                Ok(step) => {
-                    run.evaluations += step.evaluations;
-                    run.iterations += 1;
-                    let step_length = step.alpha * norm2(&p);
-                    std::mem::swap(&mut x, &mut work.x);
-                    std::mem::swap(&mut g, &mut work.g);
-                    r.copy_from_slice(obj.last_residual());
-                    let f_prev = f;
-                    f = step.value;
-                    let gnorm = norm_inf(&g);
-                    let control = observer.observe(&run.record(f, gnorm, step_length));
-                    let converged = small_step(self.options.xtol, step_length, &x);
-                    if let Some(reason) = stop.test(
-                        Some((f_prev - f) / f_prev),
-                        gnorm,
-                        converged,
-                        control,
-                        run.iterations,
-                        run.evaluations,
-                    ) {
-                        return run.report(reason, f, &g, x);
+        Run::least_squares(&self.options.stop, observer).execute(|run| {
+            run.begin(x0, |x, g| obj.eval(x, Some(g)))?;
+            let mut r = obj.last_residual().to_vec();
+            let mut p = vec![0.0; n];
+            let mut work = LineSearchWork::new(n);
+            loop {
+                let jac = normal.linearize(obj.problem_mut(), &run.x);
+                normal.solve(obj.problem_mut(), &jac, &run.x, &r, &run.g, 0.0, &mut p);
+                let mut slope0 = dot(&run.g, &p);
+                if !(slope0 < 0.0 && slope0.is_finite()) {
+                    for (pi, gi) in p.iter_mut().zip(&run.g) {
+                        *pi = -gi;
                     }
+                    slope0 = -dot(&run.g, &run.g);
                 }
-                Err(failure) => {
-                    run.evaluations += failure.evaluations;
-                    let reason = if failure.kind == FailureKind::MaxEvaluations
-                        && run.evaluations >= stop.max_evaluations
-                    {
-                        StopReason::MaxEvaluations
-                    } else if failure.saw_non_finite {
-                        StopReason::NonFinite
-                    } else {
-                        StopReason::LineSearchFailed
-                    };
-                    return run.report(reason, f, &g, x);
-                }
+                let step = match run.line_search(
+                    &mut obj,
+                    &p,
+                    slope0,
+                    1.0,
+                    &self.line_search,
+                    &mut work,
+                )? {
+                    Ok(step) => step,
+                    Err(failure) => return Break(failure.stop_reason()),
+                };
+                let step_length = step.alpha * norm2(&p);
+                r.copy_from_slice(obj.last_residual());
+                let converged = small_step(self.options.xtol, step_length, &work.x);
+                run.accept(&work.x, step.value, &work.g, step_length, converged)?;
             }
-        }
+        })
     }
 }
 
@@ -448,94 +366,63 @@ impl LeastSquaresMinimizer for LevenbergMarquardt {
         x0: &[f64],
         observer: &mut dyn Observer,
     ) -> Report {
-        let mut run = Run {
-            start: Instant::now(),
-            iterations: 0,
-            evaluations: 0,
-        };
         let (m, n) = problem.dims();
         assert_len("LevenbergMarquardt::minimize", "x0", x0.len(), n);
-        let stop = &self.options.stop;
         let mut normal = Normal::new(&self.options, m, n);
-        let mut x = x0.to_vec();
         let mut r = vec![0.0; m];
-        let mut g = vec![0.0; n];
-        problem.residual(&x, &mut r);
-        run.evaluations = 1;
-        let mut f = 0.5 * dot(&r, &r);
-        if !f.is_finite() {
-            return run.report(StopReason::NonFinite, f, &g, x);
-        }
-        problem.vjp(&x, &r, &mut g);
-        if !all_finite(&g) {
-            return run.report(StopReason::NonFinite, f, &g, x);
-        }
-        let control = observer.observe(&run.record(f, norm_inf(&g), 0.0));
-        if let Some(reason) = stop.test(None, norm_inf(&g), false, control, 0, 1) {
-            return run.report(reason, f, &g, x);
-        }
-        let mut jac = normal.linearize(problem, &x);
-        let mut mu = self.tau * normal.largest_eigenvalue(problem, &jac, &x, &g);
-        let mut nu = 2.0;
-        let mut p = vec![0.0; n];
-        let mut jp = vec![0.0; m];
-        let mut x_new = vec![0.0; n];
-        let mut r_new = vec![0.0; m];
-        loop {
-            normal.solve(problem, &jac, &x, &r, &g, mu, &mut p);
-            if !all_finite(&p) {
-                return run.report(StopReason::NonFinite, f, &g, x);
-            }
-            let step_length = norm2(&p);
-            if small_step(self.options.xtol, step_length, &x) {
-                return run.report(StopReason::StepTolerance, f, &g, x);
-            }
-            for ((xn, xi), pi) in x_new.iter_mut().zip(&x).zip(&p) {
-                *xn = xi + pi;
-            }
-            problem.residual(&x_new, &mut r_new);
-            run.evaluations += 1;
-            let f_new = 0.5 * dot(&r_new, &r_new);
-            Normal::jv(problem, &jac, &x, &p, &mut jp);
-            let predicted = -dot(&g, &p) - 0.5 * dot(&jp, &jp);
-            let rho = if f_new.is_finite() && predicted > 0.0 {
-                (f - f_new) / predicted
-            } else {
-                f64::NEG_INFINITY
-            };
-            if rho > 0.0 {
-                std::mem::swap(&mut x, &mut x_new);
-                std::mem::swap(&mut r, &mut r_new);
-                let f_prev = f;
-                f = f_new;
-                problem.vjp(&x, &r, &mut g);
-                if !all_finite(&g) {
-                    return run.report(StopReason::NonFinite, f, &g, x);
+        Run::least_squares(&self.options.stop, observer).execute(|run| {
+            run.begin(x0, |x, g| {
+                problem.residual(x, &mut r);
+                let f = 0.5 * dot(&r, &r);
+                if f.is_finite() {
+                    problem.vjp(x, &r, g);
                 }
-                run.iterations += 1;
-                mu *= (1.0 / 3.0_f64).max(1.0 - (2.0 * rho - 1.0).powi(3));
-                nu = 2.0;
-                let gnorm = norm_inf(&g);
-                let control = observer.observe(&run.record(f, gnorm, step_length));
-                if let Some(reason) = stop.test(
-                    Some((f_prev - f) / f_prev),
-                    gnorm,
-                    false,
-                    control,
-                    run.iterations,
-                    run.evaluations,
-                ) {
-                    return run.report(reason, f, &g, x);
+                f
+            })?;
+            let mut jac = normal.linearize(problem, &run.x);
+            let mut mu = self.tau * normal.largest_eigenvalue(problem, &jac, &run.x, &run.g);
+            let mut nu = 2.0;
+            let mut p = vec![0.0; n];
+            let mut jp = vec![0.0; m];
+            let mut x_new = vec![0.0; n];
+            let mut r_new = vec![0.0; m];
+            let mut g_new = vec![0.0; n];
+            loop {
+                normal.solve(problem, &jac, &run.x, &r, &run.g, mu, &mut p);
+                if !all_finite(&p) {
+                    return Break(StopReason::NonFinite);
                 }
-                jac = normal.linearize(problem, &x);
-            } else {
-                mu *= nu;
-                nu *= 2.0;
-                if run.evaluations >= stop.max_evaluations {
-                    return run.report(StopReason::MaxEvaluations, f, &g, x);
+                let step_length = norm2(&p);
+                if small_step(self.options.xtol, step_length, &run.x) {
+                    return Break(StopReason::StepTolerance);
+                }
+                for ((xn, xi), pi) in x_new.iter_mut().zip(&run.x).zip(&p) {
+                    *xn = xi + pi;
+                }
+                problem.residual(&x_new, &mut r_new);
+                run.budget.count(1);
+                let f_new = 0.5 * dot(&r_new, &r_new);
+                Normal::jv(problem, &jac, &run.x, &p, &mut jp);
+                let predicted = -dot(&run.g, &p) - 0.5 * dot(&jp, &jp);
+                let rho = if f_new.is_finite() && predicted > 0.0 {
+                    (run.value - f_new) / predicted
+                } else {
+                    f64::NEG_INFINITY
+                };
+                if rho > 0.0 {
+                    std::mem::swap(&mut r, &mut r_new);
+                    problem.vjp(&x_new, &r, &mut g_new);
+                    run.accept(&x_new, f_new, &g_new, step_length, false)?;
+                    mu *= (1.0 / 3.0_f64).max(1.0 - (2.0 * rho - 1.0).powi(3));
+                    nu = 2.0;
+                    jac = normal.linearize(problem, &run.x);
+                } else {
+                    mu *= nu;
+                    nu *= 2.0;
+                    run.budget.check()?;
                 }
             }
-        }
+        })
     }
 }
 

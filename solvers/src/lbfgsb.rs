@@ -16,14 +16,15 @@
 //! concurrent solves wait for each other, and an objective must not itself start an L-BFGS-B
 //! solve (that would deadlock).
 
+use std::ops::ControlFlow::Break;
 use std::sync::Mutex;
-use std::time::Instant;
 
 use crate::minimizer::{Minimizer, MinimizerError};
 use crate::objective::{Objective, assert_len};
-use crate::observer::{IterRecord, Observer};
-use crate::options::{Bounds, MinimizerOptions, relative_decrease};
+use crate::observer::Observer;
+use crate::options::{Bounds, MinimizerOptions};
 use crate::report::{Report, StopReason};
+use crate::run::Run;
 use crate::vector::{all_finite, distance};
 
 /// Serialises calls into the C core (its `static` locals are shared by all callers).
@@ -88,7 +89,6 @@ impl Minimizer for Lbfgsb {
     }
 
     fn minimize(&self, obj: &mut dyn Objective, x0: &[f64], observer: &mut dyn Observer) -> Report {
-        let start = Instant::now();
         let n = obj.dim();
         assert_len("Lbfgsb::minimize", "x0", x0.len(), n);
         assert!(
@@ -129,143 +129,68 @@ impl Minimizer for Lbfgsb {
         let mut isave = [0_i64; 44];
         let mut dsave = [0.0_f64; 29];
 
-        // The last accepted iterate (the projected x0 until the first NEW_X).
-        let mut best_x = Vec::new();
-        let mut best_f = f64::NAN;
-        let mut best_g = vec![0.0; n];
-        let mut evaluations = 0;
-        let mut iterations = 0;
-        let report = |stop_reason, iterations, evaluations, x: Vec<f64>, f, g: &[f64]| Report {
-            stop_reason,
-            iterations,
-            evaluations,
-            value: f,
-            gradient_norm: bounds.projected_gradient_norm(&x, g),
-            seconds: start.elapsed().as_secs_f64(),
-            x,
-        };
-
+        // Its iterate is the last accepted one (the projected x0 until the first NEW_X).
+        let run = Run::new(stop, observer).with_bounds(bounds);
         let _core = CORE.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
-        loop {
-            // `integer` in L-BFGS-B-C is a C `long`: i64 on the LP64 targets we build for (a
-            // target where it differs fails to compile here rather than misbehave).
-            // SAFETY: every array has the length L-BFGS-B 3.0 requires for these n and m
-            // (x, l, u, nbd, g: n; wa: (2m + 5)n + 11m² + 8m; iwa: 3n; csave: 60; lsave: 4;
-            // isave: 44; dsave: 29), all stay alive and unaliased for the call, and the scalar
-            // pointers point at live locals. The static state of the C code is guarded by CORE.
-            unsafe {
-                lbfgsb::setulb(
-                    &n_c,
-                    &m_c,
-                    x.as_mut_ptr(),
-                    lower.as_ptr(),
-                    upper.as_ptr(),
-                    nbd.as_ptr(),
-                    &mut f,
-                    g.as_mut_ptr(),
-                    &factr,
-                    &pgtol,
-                    wa.as_mut_ptr(),
-                    iwa.as_mut_ptr(),
-                    &mut task,
-                    &iprint,
-                    csave.as_mut_ptr(),
-                    lsave.as_mut_ptr(),
-                    isave.as_mut_ptr(),
-                    dsave.as_mut_ptr(),
-                );
-            }
-            match task {
-                FG_FIRST..=FG_LAST => {
-                    if evaluations >= stop.max_evaluations {
-                        return report(
-                            StopReason::MaxEvaluations,
-                            iterations,
-                            evaluations,
-                            best_x,
-                            best_f,
-                            &best_g,
-                        );
+        run.execute(|run| {
+            loop {
+                // `integer` in L-BFGS-B-C is a C `long`: i64 on the LP64 targets we build for (a
+                // target where it differs fails to compile here rather than misbehave).
+                // SAFETY: every array has the length L-BFGS-B 3.0 requires for these n and m
+                // (x, l, u, nbd, g: n; wa: (2m + 5)n + 11m² + 8m; iwa: 3n; csave: 60; lsave: 4;
+                // isave: 44; dsave: 29), all stay alive and unaliased for the call, and the
+                // scalar pointers point at live locals. The static state of the C code is guarded
+                // by CORE.
+                unsafe {
+                    lbfgsb::setulb(
+                        &n_c,
+                        &m_c,
+                        x.as_mut_ptr(),
+                        lower.as_ptr(),
+                        upper.as_ptr(),
+                        nbd.as_ptr(),
+                        &mut f,
+                        g.as_mut_ptr(),
+                        &factr,
+                        &pgtol,
+                        wa.as_mut_ptr(),
+                        iwa.as_mut_ptr(),
+                        &mut task,
+                        &iprint,
+                        csave.as_mut_ptr(),
+                        lsave.as_mut_ptr(),
+                        isave.as_mut_ptr(),
+                        dsave.as_mut_ptr(),
+                    );
+                }
+                match task {
+                    // The first evaluation is at the (projected) starting point.
+                    FG_FIRST..=FG_LAST if run.budget.used() == 0 => {
+                        run.begin(&x, |x, g| obj.eval(x, Some(g)))?;
+                        f = run.value;
+                        g.copy_from_slice(&run.g);
                     }
-                    f = obj.eval(&x, Some(&mut g));
-                    evaluations += 1;
-                    if !f.is_finite() || !all_finite(&g) {
-                        if best_x.is_empty() {
-                            return report(StopReason::NonFinite, 0, evaluations, x, f, &g);
-                        }
-                        return report(
-                            StopReason::NonFinite,
-                            iterations,
-                            evaluations,
-                            best_x,
-                            best_f,
-                            &best_g,
-                        );
-                    }
-                    if best_x.is_empty() {
-                        // The first evaluation is at the (projected) starting point.
-                        best_x = x.clone();
-                        best_f = f;
-                        best_g.copy_from_slice(&g);
-                        let gnorm = bounds.projected_gradient_norm(&x, &g);
-                        let control = observer.observe(&IterRecord {
-                            iteration: 0,
-                            value: f,
-                            gradient_norm: gnorm,
-                            step_length: 0.0,
-                            evaluations,
-                            seconds: start.elapsed().as_secs_f64(),
-                        });
-                        if let Some(reason) = stop.test(None, gnorm, false, control, 0, evaluations)
-                        {
-                            return report(reason, 0, evaluations, x, f, &g);
+                    FG_FIRST..=FG_LAST => {
+                        run.budget.spend()?;
+                        f = obj.eval(&x, Some(&mut g));
+                        if !f.is_finite() || !all_finite(&g) {
+                            return Break(StopReason::NonFinite);
                         }
                     }
+                    NEW_X => run.accept(&x, f, &g, distance(&x, &run.x), false)?,
+                    // Our tests at NEW_X normally fire first; the core's own (same formulas) can
+                    // win by rounding. ABNORMAL: the line search failed twice, the second time
+                    // from a fresh memory.
+                    CONV_GRAD => return Break(StopReason::GradientTolerance),
+                    CONV_F => return Break(StopReason::RelativeDecrease),
+                    ABNORMAL => return Break(StopReason::LineSearchFailed),
+                    other => panic!(
+                        "Lbfgsb::minimize: L-BFGS-B stopped with task code {other} \
+                         (n = {n}, m = {m}); the inputs were validated, so this is a bug"
+                    ),
                 }
-                NEW_X => {
-                    iterations += 1;
-                    let step_length = distance(&x, &best_x);
-                    let f_prev = best_f;
-                    best_x.copy_from_slice(&x);
-                    best_f = f;
-                    best_g.copy_from_slice(&g);
-                    let gnorm = bounds.projected_gradient_norm(&x, &g);
-                    let control = observer.observe(&IterRecord {
-                        iteration: iterations,
-                        value: f,
-                        gradient_norm: gnorm,
-                        step_length,
-                        evaluations,
-                        seconds: start.elapsed().as_secs_f64(),
-                    });
-                    if let Some(reason) = stop.test(
-                        Some(relative_decrease(f_prev, f)),
-                        gnorm,
-                        false,
-                        control,
-                        iterations,
-                        evaluations,
-                    ) {
-                        return report(reason, iterations, evaluations, best_x, best_f, &best_g);
-                    }
-                }
-                // Our tests at NEW_X normally fire first; the core's own (same formulas) can win
-                // by rounding. ABNORMAL: the line search failed twice, the second time from a
-                // fresh memory.
-                CONV_GRAD | CONV_F | ABNORMAL => {
-                    let reason = match task {
-                        CONV_GRAD => StopReason::GradientTolerance,
-                        CONV_F => StopReason::RelativeDecrease,
-                        _ => StopReason::LineSearchFailed,
-                    };
-                    return report(reason, iterations, evaluations, best_x, best_f, &best_g);
-                }
-                other => panic!(
-                    "Lbfgsb::minimize: L-BFGS-B stopped with task code {other} \
-                     (n = {n}, m = {m}); the inputs were validated, so this is a bug"
-                ),
             }
-        }
+        })
     }
 }
 

@@ -41,6 +41,7 @@ mod observer;
 mod options;
 mod registry;
 mod report;
+mod run;
 pub mod sparse;
 pub mod testing;
 mod vector;

@@ -21,6 +21,7 @@
 
 use crate::objective::Objective;
 use crate::options::LineSearchOptions;
+use crate::report::StopReason;
 use crate::vector::dot;
 
 /// Scratch space: the trial point `x + α·d` and the gradient there. After a successful search
@@ -76,6 +77,18 @@ pub struct Failure {
     pub evaluations: usize,
     /// Whether any trial gave a non-finite value or gradient.
     pub saw_non_finite: bool,
+}
+
+impl Failure {
+    /// How a solve that cannot retry ends: `NonFinite` if the search met non-finite values,
+    /// else `LineSearchFailed`.
+    pub(crate) fn stop_reason(&self) -> StopReason {
+        if self.saw_non_finite {
+            StopReason::NonFinite
+        } else {
+            StopReason::LineSearchFailed
+        }
+    }
 }
 
 /// One end of the bracket: step, value, slope; `finite == false` for a non-finite trial.

@@ -26,16 +26,17 @@
 //! [`Objective::eval`]; Hessian evaluations (one per iteration) and factorisations (one per
 //! attempted shift) are not counted. `options.memory` is not used; bounds are rejected.
 
-use std::time::Instant;
+use std::ops::ControlFlow::Break;
 
-use crate::line_search::{Failure, FailureKind, LineSearchWork, strong_wolfe};
+use crate::line_search::{Failure, LineSearchWork};
 use crate::minimizer::{MinimizerError, reject_bounds};
 use crate::objective::{Objective, assert_len};
-use crate::observer::{IterRecord, Observer};
-use crate::options::{MinimizerOptions, relative_decrease};
+use crate::observer::Observer;
+use crate::options::MinimizerOptions;
 use crate::report::{Report, StopReason};
+use crate::run::Run;
 use crate::sparse::{SparseError, SymmetricPattern};
-use crate::vector::{all_finite, dot, norm_inf, norm2};
+use crate::vector::{all_finite, dot, norm2};
 
 /// ε of the descent test `gᵀd < −ε‖g‖₂‖d‖₂`.
 const DESCENT: f64 = 1e-12;
@@ -86,8 +87,6 @@ impl SparseNewton {
         x0: &[f64],
         observer: &mut dyn Observer,
     ) -> Report {
-        let start = Instant::now();
-        let stop = &self.options.stop;
         let line_search = &self.options.line_search;
         let n = f.dim();
         assert_len("SparseNewton::minimize", "x0", x0.len(), n);
@@ -97,132 +96,44 @@ impl SparseNewton {
             f.hessian_pattern().dim(),
             n,
         );
-        let mut x = x0.to_vec();
-        let mut g = vec![0.0; n];
-        let mut value = f.eval(&x, Some(&mut g));
-        let mut evaluations = 1;
-        let mut iterations = 0;
-        let mut gnorm = norm_inf(&g);
-        let report =
-            |stop_reason, iterations, evaluations, value, gradient_norm, x: Vec<f64>| Report {
-                stop_reason,
-                iterations,
-                evaluations,
-                value,
-                gradient_norm,
-                seconds: start.elapsed().as_secs_f64(),
-                x,
-            };
-        if !value.is_finite() || !all_finite(&g) {
-            return report(StopReason::NonFinite, 0, evaluations, value, gnorm, x);
-        }
-        let control = observer.observe(&IterRecord {
-            iteration: 0,
-            value,
-            gradient_norm: gnorm,
-            step_length: 0.0,
-            evaluations,
-            seconds: start.elapsed().as_secs_f64(),
-        });
-        if let Some(reason) = stop.test(None, gnorm, false, control, iterations, evaluations) {
-            return report(reason, iterations, evaluations, value, gnorm, x);
-        }
-
-        let mut hessian = vec![0.0; f.hessian_pattern().entries()];
-        let mut d = vec![0.0; n];
-        let mut work = LineSearchWork::new(n);
-        let mut last_shift = 0.0;
-        loop {
-            if !f.hessian_values(&x, &mut hessian) || !all_finite(&hessian) {
-                return report(
-                    StopReason::NonFinite,
-                    iterations,
-                    evaluations,
-                    value,
-                    gnorm,
-                    x,
-                );
-            }
-            // The shift of the last attempt at this iterate, and its line-search failure.
-            let mut above = (last_shift > SHIFT_WARM_START_MIN).then_some(last_shift / 1e3);
-            let mut failed: Option<Failure> = None;
-            let step = loop {
-                let shift = match direction(f.hessian_pattern(), &hessian, above, &g, &mut d) {
-                    Ok(shift) => shift,
-                    Err(reason) => {
-                        let reason = match failed {
-                            Some(failure) if failure.saw_non_finite => StopReason::NonFinite,
-                            Some(_) => StopReason::LineSearchFailed,
-                            None => reason,
+        Run::new(&self.options.stop, observer).execute(|run| {
+            run.begin(x0, |x, g| f.eval(x, Some(g)))?;
+            let mut hessian = vec![0.0; f.hessian_pattern().entries()];
+            let mut d = vec![0.0; n];
+            let mut work = LineSearchWork::new(n);
+            let mut last_shift = 0.0;
+            loop {
+                if !f.hessian_values(&run.x, &mut hessian) || !all_finite(&hessian) {
+                    return Break(StopReason::NonFinite);
+                }
+                // The shift of the last attempt at this iterate, and its line-search failure.
+                let mut above = (last_shift > SHIFT_WARM_START_MIN).then_some(last_shift / 1e3);
+                let mut failed: Option<Failure> = None;
+                let step = loop {
+                    let shift =
+                        match direction(f.hessian_pattern(), &hessian, above, &run.g, &mut d) {
+                            Ok(shift) => shift,
+                            Err(reason) => {
+                                return Break(
+                                    failed.map_or(reason, |failure| failure.stop_reason()),
+                                );
+                            }
                         };
-                        return report(reason, iterations, evaluations, value, gnorm, x);
+                    let slope0 = dot(&run.g, &d);
+                    match run.line_search(f, &d, slope0, 1.0, line_search, &mut work)? {
+                        Ok(step) => {
+                            last_shift = shift;
+                            break step;
+                        }
+                        Err(failure) => {
+                            above = Some(shift);
+                            failed = Some(failure);
+                        }
                     }
                 };
-                let budget = line_search
-                    .max_evaluations
-                    .min(stop.max_evaluations - evaluations);
-                let slope0 = dot(&g, &d);
-                match strong_wolfe(
-                    f,
-                    &x,
-                    value,
-                    &d,
-                    slope0,
-                    1.0,
-                    budget,
-                    line_search,
-                    &mut work,
-                ) {
-                    Ok(step) => {
-                        evaluations += step.evaluations;
-                        break (step, shift);
-                    }
-                    Err(failure) => {
-                        evaluations += failure.evaluations;
-                        if failure.kind == FailureKind::MaxEvaluations
-                            && evaluations >= stop.max_evaluations
-                        {
-                            return report(
-                                StopReason::MaxEvaluations,
-                                iterations,
-                                evaluations,
-                                value,
-                                gnorm,
-                                x,
-                            );
-                        }
-                        above = Some(shift);
-                        failed = Some(failure);
-                    }
-                }
-            };
-            last_shift = step.1;
-            let step = step.0;
-            std::mem::swap(&mut x, &mut work.x);
-            std::mem::swap(&mut g, &mut work.g);
-            let previous = value;
-            value = step.value;
-            gnorm = norm_inf(&g);
-            iterations += 1;
-            let control = observer.observe(&IterRecord {
-                iteration: iterations,
-                value,
-                gradient_norm: gnorm,
-                step_length: step.alpha * norm2(&d),
-                evaluations,
-                seconds: start.elapsed().as_secs_f64(),
-            });
-            if let Some(reason) = stop.test(
-                Some(relative_decrease(previous, value)),
-                gnorm,
-                false,
-                control,
-                iterations,
-                evaluations,
-            ) {
-                return report(reason, iterations, evaluations, value, gnorm, x);
+                run.accept(&work.x, step.value, &work.g, step.alpha * norm2(&d), false)?;
             }
-        }
+        })
     }
 }
 

@@ -32,14 +32,15 @@
 //! Hessian-vector product ends the solve with `NonFinite`. The report holds the last accepted
 //! iterate. `options.memory` and `options.line_search` are not used.
 
-use std::time::Instant;
+use std::ops::ControlFlow::{self, Break, Continue};
 
 use crate::minimizer::{Minimizer, MinimizerError, reject_bounds};
 use crate::objective::{Objective, assert_len};
-use crate::observer::{IterRecord, Observer};
+use crate::observer::Observer;
 use crate::options::{MinimizerOptions, relative_decrease};
 use crate::report::{Report, StopReason};
-use crate::vector::{all_finite, axpy, dot, norm_inf, norm2};
+use crate::run::{Budget, Run};
+use crate::vector::{all_finite, axpy, dot, norm2};
 
 /// Δ₀.
 const INITIAL_RADIUS: f64 = 1.0;
@@ -87,14 +88,10 @@ impl Hessian {
         v: &[f64],
         hv: &mut [f64],
         budget: &mut Budget,
-    ) -> Result<(), StopReason> {
+    ) -> ControlFlow<StopReason> {
         if !self.differences {
             if obj.hvp(x, v, hv) {
-                return if all_finite(hv) {
-                    Ok(())
-                } else {
-                    Err(StopReason::NonFinite)
-                };
+                return finite(all_finite(hv));
             }
             self.differences = true;
         }
@@ -107,28 +104,16 @@ impl Hessian {
         for (hvi, gi) in hv.iter_mut().zip(g) {
             *hvi = (*hvi - gi) / h;
         }
-        if f.is_finite() && all_finite(hv) {
-            Ok(())
-        } else {
-            Err(StopReason::NonFinite)
-        }
+        finite(f.is_finite() && all_finite(hv))
     }
 }
 
-/// Evaluations used so far against `stop.max_evaluations`.
-struct Budget {
-    used: usize,
-    max: usize,
-}
-
-impl Budget {
-    /// Counts one evaluation, or `MaxEvaluations` when none is left.
-    fn spend(&mut self) -> Result<(), StopReason> {
-        if self.used >= self.max {
-            return Err(StopReason::MaxEvaluations);
-        }
-        self.used += 1;
-        Ok(())
+/// `Break(NonFinite)` unless `finite`.
+fn finite(finite: bool) -> ControlFlow<StopReason> {
+    if finite {
+        Continue(())
+    } else {
+        Break(StopReason::NonFinite)
     }
 }
 
@@ -199,7 +184,7 @@ impl Cg {
         radius: f64,
         hessian: &mut Hessian,
         budget: &mut Budget,
-    ) -> Result<ModelStep, StopReason> {
+    ) -> ControlFlow<StopReason, ModelStep> {
         self.p.fill(0.0);
         self.r.copy_from_slice(g);
         self.precondition(obj, x);
@@ -220,7 +205,7 @@ impl Cg {
                 let tau = to_boundary(pp, pd, dd, radius);
                 axpy(tau, &self.d, &mut self.p);
                 model += tau * rd + 0.5 * tau * tau * curvature;
-                return Ok(ModelStep {
+                return Continue(ModelStep {
                     decrease: -model,
                     on_boundary: true,
                     length: radius,
@@ -243,7 +228,7 @@ impl Cg {
                 *di = beta * *di - zi;
             }
         }
-        Ok(ModelStep {
+        Continue(ModelStep {
             decrease: -model,
             on_boundary: false,
             length: pp.sqrt(),
@@ -270,114 +255,53 @@ impl Minimizer for NewtonCg {
     }
 
     fn minimize(&self, obj: &mut dyn Objective, x0: &[f64], observer: &mut dyn Observer) -> Report {
-        let start = Instant::now();
         let stop = &self.options.stop;
         let n = obj.dim();
         assert_len("NewtonCg::minimize", "x0", x0.len(), n);
-        let mut x = x0.to_vec();
-        let mut g = vec![0.0; n];
-        let mut f = obj.eval(&x, Some(&mut g));
-        let mut budget = Budget {
-            used: 1,
-            max: stop.max_evaluations,
-        };
-        let mut iterations = 0;
-        let mut gnorm = norm_inf(&g);
-        let report =
-            |stop_reason, iterations, evaluations, value, gradient_norm, x: Vec<f64>| Report {
-                stop_reason,
-                iterations,
-                evaluations,
-                value,
-                gradient_norm,
-                seconds: start.elapsed().as_secs_f64(),
-                x,
-            };
-        if !f.is_finite() || !all_finite(&g) {
-            return report(StopReason::NonFinite, 0, budget.used, f, gnorm, x);
-        }
-        let control = observer.observe(&IterRecord {
-            iteration: 0,
-            value: f,
-            gradient_norm: gnorm,
-            step_length: 0.0,
-            evaluations: budget.used,
-            seconds: start.elapsed().as_secs_f64(),
-        });
-        if let Some(reason) = stop.test(None, gnorm, false, control, iterations, budget.used) {
-            return report(reason, iterations, budget.used, f, gnorm, x);
-        }
-
-        let mut cg = Cg::new(n);
-        let mut hessian = Hessian::default();
-        let mut trial = vec![0.0; n];
-        let mut g_trial = vec![0.0; n];
-        let mut radius = cg.initial_radius(obj, &x, &g);
-        // After a rejected trial: whether its f or ∇f was non-finite.
-        let mut rejected: Option<bool> = None;
-        loop {
-            let step = match cg.solve(obj, &x, &g, radius, &mut hessian, &mut budget) {
-                Ok(step) => step,
-                Err(reason) => return report(reason, iterations, budget.used, f, gnorm, x),
-            };
-            for ((t, xi), pi) in trial.iter_mut().zip(&x).zip(&cg.p) {
-                *t = xi + pi;
-            }
-            if let Some(non_finite) = rejected
-                && (trial == x || relative_decrease(f, f - step.decrease) <= stop.ftol)
-            {
-                let reason = if non_finite {
-                    StopReason::NonFinite
-                } else {
-                    StopReason::LineSearchFailed
+        Run::new(stop, observer).execute(|run| {
+            run.begin(x0, |x, g| obj.eval(x, Some(g)))?;
+            let mut cg = Cg::new(n);
+            let mut hessian = Hessian::default();
+            let mut trial = vec![0.0; n];
+            let mut g_trial = vec![0.0; n];
+            let mut radius = cg.initial_radius(obj, &run.x, &run.g);
+            // After a rejected trial: whether its f or ∇f was non-finite.
+            let mut rejected: Option<bool> = None;
+            loop {
+                let step = cg.solve(obj, &run.x, &run.g, radius, &mut hessian, &mut run.budget)?;
+                for ((t, xi), pi) in trial.iter_mut().zip(&run.x).zip(&cg.p) {
+                    *t = xi + pi;
+                }
+                if let Some(non_finite) = rejected
+                    && (trial == run.x
+                        || relative_decrease(run.value, run.value - step.decrease) <= stop.ftol)
+                {
+                    return Break(if non_finite {
+                        StopReason::NonFinite
+                    } else {
+                        StopReason::LineSearchFailed
+                    });
+                }
+                run.budget.spend()?;
+                let f_trial = obj.eval(&trial, Some(&mut g_trial));
+                let finite = f_trial.is_finite() && all_finite(&g_trial);
+                // ρ, or −∞ (reject) for a non-finite trial or 0/0.
+                let rho = match (run.value - f_trial) / step.decrease {
+                    rho if finite && !rho.is_nan() => rho,
+                    _ => f64::NEG_INFINITY,
                 };
-                return report(reason, iterations, budget.used, f, gnorm, x);
+                if rho < 0.25 {
+                    radius = 0.25 * step.length;
+                } else if rho > 0.75 && step.on_boundary {
+                    radius = (2.0 * radius).min(MAX_RADIUS);
+                }
+                if rho <= ACCEPT {
+                    rejected = Some(!finite);
+                    continue;
+                }
+                rejected = None;
+                run.accept(&trial, f_trial, &g_trial, norm2(&cg.p), false)?;
             }
-            if let Err(reason) = budget.spend() {
-                return report(reason, iterations, budget.used, f, gnorm, x);
-            }
-            let f_trial = obj.eval(&trial, Some(&mut g_trial));
-            let finite = f_trial.is_finite() && all_finite(&g_trial);
-            // ρ, or −∞ (reject) for a non-finite trial or 0/0.
-            let rho = match (f - f_trial) / step.decrease {
-                rho if finite && !rho.is_nan() => rho,
-                _ => f64::NEG_INFINITY,
-            };
-            let length = norm2(&cg.p);
-            if rho < 0.25 {
-                radius = 0.25 * step.length;
-            } else if rho > 0.75 && step.on_boundary {
-                radius = (2.0 * radius).min(MAX_RADIUS);
-            }
-            if rho <= ACCEPT {
-                rejected = Some(!finite);
-                continue;
-            }
-            rejected = None;
-            std::mem::swap(&mut x, &mut trial);
-            std::mem::swap(&mut g, &mut g_trial);
-            let f_prev = f;
-            f = f_trial;
-            gnorm = norm_inf(&g);
-            iterations += 1;
-            let control = observer.observe(&IterRecord {
-                iteration: iterations,
-                value: f,
-                gradient_norm: gnorm,
-                step_length: length,
-                evaluations: budget.used,
-                seconds: start.elapsed().as_secs_f64(),
-            });
-            if let Some(reason) = stop.test(
-                Some(relative_decrease(f_prev, f)),
-                gnorm,
-                false,
-                control,
-                iterations,
-                budget.used,
-            ) {
-                return report(reason, iterations, budget.used, f, gnorm, x);
-            }
-        }
+        })
     }
 }
