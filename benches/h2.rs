@@ -18,7 +18,8 @@ use std::time::{Duration, Instant};
 
 use autodiff::{Dual, Tape, gradient, hvp, value};
 use criterion::Criterion;
-use elastica::energy::h2::{Discretization, H2Coefficients, H2Metric, Kernel, StackedPath};
+use elastica::energy::Discretization;
+use elastica::energy::h2::{H2Coefficients, H2Metric, Kernel, StackedPath};
 use elastica::mesh::generators::{Axis, bend, icosphere};
 use elastica::mesh::remesh::decimate;
 use elastica::mesh::{Mesh, read_mesh};

@@ -7,7 +7,8 @@ use std::hint::black_box;
 use std::path::PathBuf;
 
 use criterion::Criterion;
-use elastica::energy::h2::{Discretization, H2Coefficients, H2Metric};
+use elastica::energy::Discretization;
+use elastica::energy::h2::{H2Coefficients, H2Metric};
 use elastica::mesh::read_mesh;
 
 /// The default coefficients of `elastica geodesic`.

@@ -11,7 +11,8 @@ use std::time::Instant;
 
 use autodiff::{Dual, Tape};
 use criterion::Criterion;
-use elastica::energy::h2::{Discretization, H2Coefficients, H2Metric, StackedPath};
+use elastica::energy::Discretization;
+use elastica::energy::h2::{H2Coefficients, H2Metric, StackedPath};
 use elastica::mesh::read_mesh;
 use elastica::problem::shooting::SparseNewtonStep;
 

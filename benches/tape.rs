@@ -17,7 +17,8 @@ use std::time::{Duration, Instant};
 
 use autodiff::{Dual, Function, Scalar, Tape, Var, gradient, hvp, value};
 use criterion::Criterion;
-use elastica::energy::h2::{Discretization, H2Coefficients, H2Metric, Kernel};
+use elastica::energy::Discretization;
+use elastica::energy::h2::{H2Coefficients, H2Metric, Kernel};
 use elastica::mesh::Mesh;
 use elastica::mesh::generators::{Axis, bend, icosphere};
 

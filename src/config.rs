@@ -13,13 +13,17 @@
 //! [mean]                        # Karcher mean: frames, (sigma, lambda) schedule, solver
 //! [output]                      # pictures and checkpoints of a run
 //! ```
+//!
+//! Names (`standard`, `unoriented`, `gaussian`, `f64`, `rigid`, …) are those of the library's
+//! enums, the same on the command line.
 
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::energy::h2::{Discretization, H2Coefficients, H2Metric};
-use crate::energy::varifold::{OrientationKernel, Precision, SpatialKernel, VarifoldParams};
+use crate::energy::Discretization;
+use crate::energy::h2::{H2Coefficients, H2Metric};
+use crate::energy::varifold::{OrientationKind, Precision, SpatialKernel, VarifoldParams};
 use crate::error::Error;
 use crate::problem::geodesic::GeodesicConfig;
 use crate::problem::matching::MatchingConfig;
@@ -54,7 +58,6 @@ pub const BODY_COEFFICIENTS: H2Coefficients =
 pub struct Config {
     /// `standard` (default) or `reference` (the published code's conventions), for the H2
     /// metric and the varifold alike.
-    #[serde(with = "DiscretizationDef")]
     pub discretization: Discretization,
     /// The H2 coefficients (default [`BODY_COEFFICIENTS`]).
     #[serde(with = "CoefficientsDef")]
@@ -94,68 +97,38 @@ struct CoefficientsDef {
     a2: f64,
 }
 
-/// `Discretization` in TOML: `"standard"` or `"reference"`.
-#[derive(Serialize, Deserialize)]
-#[serde(remote = "Discretization", rename_all = "lowercase")]
-enum DiscretizationDef {
-    Standard,
-    Reference,
-}
-
-/// Orientation kernel names of [`VarifoldConfig::kernel`].
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum OrientationName {
-    Current,
-    Absolute,
-    Unoriented,
-    Oriented,
-    UnorientedGaussian,
-    Constant,
-}
-
-/// Spatial kernel names of [`VarifoldConfig::spatial`].
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum SpatialName {
-    Gaussian,
-    Cauchy,
-}
-
-/// Arithmetic names of [`VarifoldConfig::precision`].
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum PrecisionName {
-    F64,
-    F32,
-}
-
 /// The varifold of the fidelity terms (matching, unregistered means); σ comes from the stages.
+/// It reaches the problems only through [`Config::matching`] and [`Config::mean`] (and
+/// `elastica varifold --config`). The names are the library's: [`OrientationKind`] (with
+/// `sigma_n` for the two Gaussian kernels), [`SpatialKernel`], [`Precision`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct VarifoldConfig {
     /// `current`, `absolute`, `unoriented` (default: Binet, ignores orientation flips),
     /// `oriented`, `unoriented-gaussian` or `constant`.
-    pub kernel: OrientationName,
+    pub kernel: OrientationKind,
     /// σ_n of the `oriented` and `unoriented-gaussian` kernels (default 0.5; unused otherwise).
     pub sigma_n: f64,
     /// `gaussian` (default) or `cauchy`.
-    pub spatial: SpatialName,
+    pub spatial: SpatialKernel,
     /// `f64` (default) or `f32` pair arithmetic (f64 sums across blocks).
-    pub precision: PrecisionName,
-    /// Certified truncation τ in [0, 1) (default 0: exact); each inner product loses at most
-    /// τ · (source area) · (target area).
+    pub precision: Precision,
+    /// Certified truncation τ in [0, 1) (0: exact); each inner product loses at most
+    /// τ · (source area) · (target area). Default 1e-14: on a body (about 1.8 m² each way) a
+    /// stage of weight λ = 1e8 then moves by at most ~1e-5 in its objective (tens of thousands),
+    /// far below the solvers' tolerances, while a fine σ skips most face pairs (the body → scan
+    /// match ran 15× faster, see the issue 10 note).
     pub truncation: f64,
 }
 
 impl Default for VarifoldConfig {
     fn default() -> Self {
         VarifoldConfig {
-            kernel: OrientationName::Unoriented,
+            kernel: OrientationKind::Unoriented,
             sigma_n: 0.5,
-            spatial: SpatialName::Gaussian,
-            precision: PrecisionName::F64,
-            truncation: 0.0,
+            spatial: SpatialKernel::Gaussian,
+            precision: Precision::F64,
+            truncation: 1e-14,
         }
     }
 }
@@ -163,31 +136,12 @@ impl Default for VarifoldConfig {
 impl VarifoldConfig {
     /// The varifold parameters at scale `sigma`.
     pub fn params(&self, sigma: f64, discretization: Discretization) -> VarifoldParams {
-        let sigma_n = self.sigma_n;
-        let orientation = match self.kernel {
-            OrientationName::Current => OrientationKernel::Current,
-            OrientationName::Absolute => OrientationKernel::Absolute,
-            OrientationName::Unoriented => OrientationKernel::Unoriented,
-            OrientationName::Oriented => OrientationKernel::Oriented { sigma_n },
-            OrientationName::UnorientedGaussian => {
-                OrientationKernel::UnorientedGaussian { sigma_n }
-            }
-            OrientationName::Constant => OrientationKernel::Constant,
-        };
-        let spatial = match self.spatial {
-            SpatialName::Gaussian => SpatialKernel::Gaussian,
-            SpatialName::Cauchy => SpatialKernel::Cauchy,
-        };
-        let precision = match self.precision {
-            PrecisionName::F64 => Precision::F64,
-            PrecisionName::F32 => Precision::F32,
-        };
         VarifoldParams {
             sigma,
-            spatial,
-            orientation,
+            spatial: self.spatial,
+            orientation: self.kernel.with_sigma_n(self.sigma_n),
             discretization,
-            precision,
+            precision: self.precision,
             truncation: self.truncation,
         }
     }
@@ -302,7 +256,7 @@ impl Config {
         self.shooting
             .validate()
             .map_err(|e| in_section("shooting", e))?;
-        self.validate_mean()?;
+        self.mean.validate().map_err(|e| in_section("mean", e))?;
         self.validate_output()
     }
 
@@ -316,11 +270,22 @@ impl Config {
         self.varifold.params(sigma, self.discretization)
     }
 
-    /// The matching settings with the configured varifold kernel.
+    /// The settings of [`crate::problem::matching::match_meshes`]: `[matching]` with the
+    /// varifold of `[varifold]` and `discretization` (σ is set per stage). This and
+    /// [`Config::mean`] are how the varifold settings reach the problems.
     pub fn matching(&self) -> MatchingConfig {
         MatchingConfig {
             varifold: Some(self.varifold_params(1.0)),
             ..self.matching.clone()
+        }
+    }
+
+    /// The settings of [`crate::problem::mean::karcher_mean`]: `[mean]` with the varifold of
+    /// `[varifold]` and `discretization` for unregistered samples (σ is set per stage).
+    pub fn mean(&self) -> MeanConfig {
+        MeanConfig {
+            varifold: Some(self.varifold_params(1.0)),
+            ..self.mean.clone()
         }
     }
 
@@ -337,40 +302,6 @@ impl Config {
             &mut self.matching.solver,
             &mut self.mean.solver,
         ]
-    }
-
-    fn validate_mean(&self) -> Result<(), ConfigError> {
-        let invalid = |key: &str, message: String| {
-            Err(ConfigError::Invalid {
-                path: None,
-                key: format!("mean.{key}"),
-                message,
-            })
-        };
-        if self.mean.frames < 2 {
-            return invalid("frames", format!("{} (need at least 2)", self.mean.frames));
-        }
-        if self.mean.stages.is_empty() {
-            return invalid(
-                "stages",
-                "at least one (sigma, lambda) stage is needed".into(),
-            );
-        }
-        if let Some((i, s)) = self.mean.stages.iter().enumerate().find(|(_, s)| {
-            !(s.sigma.is_finite() && s.sigma > 0.0 && s.lambda.is_finite() && s.lambda > 0.0)
-        }) {
-            return invalid(
-                "stages",
-                format!(
-                    "stage {i}: sigma {} and lambda {} must be finite and > 0",
-                    s.sigma, s.lambda
-                ),
-            );
-        }
-        self.mean
-            .solver
-            .validate()
-            .map_err(|e| in_section("mean", e))
     }
 
     fn validate_output(&self) -> Result<(), ConfigError> {

@@ -210,6 +210,13 @@ pub enum Error {
     /// A parameter (coefficient, option) has an invalid value.
     #[error("invalid {name}: {message}")]
     BadParameter { name: String, message: String },
+    /// A sparse linear system that could not be formed or factorised; `context` names it.
+    #[error("{context}: {source}")]
+    Sparse {
+        context: String,
+        #[source]
+        source: solvers::sparse::SparseError,
+    },
     /// JSON that could not be written or read; `context` names the file or the record.
     #[error("{context}: {source}")]
     Json {
@@ -220,6 +227,16 @@ pub enum Error {
     /// Frames or series that cannot be drawn into the picture at `path`.
     #[error("{}: cannot draw: {problem}", .path.display())]
     Draw { path: PathBuf, problem: DrawProblem },
+}
+
+impl Error {
+    /// The [`Error::Sparse`] of the system `context`.
+    pub fn sparse(context: &str) -> impl Fn(solvers::sparse::SparseError) -> Error + '_ {
+        move |source| Error::Sparse {
+            context: context.to_string(),
+            source,
+        }
+    }
 }
 
 /// In-memory data with this defect (no point of a path named).
@@ -266,4 +283,25 @@ pub enum DrawProblem {
     /// The PNG encoder refused the image (wrong buffer size, limits exceeded).
     #[error("PNG encoder: {0}")]
     Encoder(String),
+}
+
+/// Parses the name (clap and serde spelling) of a fieldless parameter enum such as
+/// [`crate::energy::Discretization`]; the error names `key` and the accepted names, e.g.
+/// `invalid discretization: "x" (expected standard or reference)`.
+pub(crate) fn parse_name<T: clap::ValueEnum>(key: &str, s: &str) -> Result<T, Error> {
+    <T as clap::ValueEnum>::from_str(s, false).map_err(|_| {
+        let names: Vec<String> = T::value_variants()
+            .iter()
+            .filter_map(|v| Some(v.to_possible_value()?.get_name().to_string()))
+            .collect();
+        let expected = match names.split_last() {
+            Some((last, [])) => last.clone(),
+            Some((last, rest)) => format!("{} or {last}", rest.join(", ")),
+            None => String::new(),
+        };
+        Error::BadParameter {
+            name: key.to_string(),
+            message: format!("{s:?} (expected {expected})"),
+        }
+    })
 }

@@ -1,11 +1,14 @@
 //! The configuration on the command line: `elastica config --print-defaults`, and the flags
 //! every run command shares (`--config FILE.toml`, overrides, `--out` / `--resume`, `--quiet`).
+//! Every command that reads a configuration (the run commands, `energy`, `varifold`) starts
+//! from `--config FILE` (the defaults without one) and lets its flags override it.
 
 use std::fmt;
 use std::path::{Path, PathBuf};
 
-use elastica::config::Config;
-use elastica::energy::h2::{Discretization, H2Coefficients};
+use elastica::config::{Config, ConfigError};
+use elastica::energy::Discretization;
+use elastica::energy::h2::H2Coefficients;
 use serde::Serialize;
 
 use super::{CommandResult, Output};
@@ -83,17 +86,11 @@ impl RunArgs {
         &self,
         apply: impl FnOnce(&mut Config),
     ) -> Result<Config, Box<dyn std::error::Error>> {
-        let mut config = match (&self.resume, &self.config) {
-            (Some(dir), _) => Config::from_file(&dir.join(CONFIG_FILE))?,
-            (None, Some(path)) => Config::from_file(path)?,
-            (None, None) => Config::default(),
+        let file = match (&self.resume, &self.config) {
+            (Some(dir), _) => Some(dir.join(CONFIG_FILE)),
+            (None, path) => path.clone(),
         };
-        if let Some(coeffs) = self.coeffs {
-            config.h2 = coeffs;
-        }
-        if let Some(discretization) = self.discretization {
-            config.discretization = discretization;
-        }
+        let mut config = with_h2_flags(file.as_deref(), self.coeffs, self.discretization)?;
         if let Some(solver) = &self.solver {
             config.set_solver(solver);
         }
@@ -101,4 +98,24 @@ impl RunArgs {
         config.validate()?;
         Ok(config)
     }
+}
+
+/// The configuration of `file` (validated; the default without one) with the H2 flags
+/// `--coeffs` and `--discretization` applied (not validated: the caller does).
+pub(crate) fn with_h2_flags(
+    file: Option<&Path>,
+    coeffs: Option<H2Coefficients>,
+    discretization: Option<Discretization>,
+) -> Result<Config, ConfigError> {
+    let mut config = match file {
+        Some(path) => Config::from_file(path)?,
+        None => Config::default(),
+    };
+    if let Some(coeffs) = coeffs {
+        config.h2 = coeffs;
+    }
+    if let Some(discretization) = discretization {
+        config.discretization = discretization;
+    }
+    Ok(config)
 }

@@ -1,17 +1,21 @@
 //! `elastica energy MESH0 MESH1 [MESH…]`: the H2 path energy of registered frames (one
 //! connectivity), its six terms and the norm of its gradient with respect to all frames and to
 //! the interior frames (all but the first and the last): the optimality measure of a boundary
-//! problem, zero on a geodesic.
+//! problem, zero on a geodesic. The coefficients and the discretisation are those of
+//! `--config FILE` (its `h2` and `discretization`), overridden by `--coeffs` and
+//! `--discretization`.
 
 use std::fmt;
 use std::path::PathBuf;
 
 use elastica::Error;
-use elastica::energy::h2::{Discretization, H2Coefficients, H2Terms, h2_path_energy};
+use elastica::energy::Discretization;
+use elastica::energy::h2::{H2Coefficients, H2Terms, h2_path_energy};
 use elastica::error::PathPoint;
 use elastica::mesh::MeshSequence;
 use serde::Serialize;
 
+use super::config::with_h2_flags;
 use super::{CommandResult, Output};
 
 #[derive(clap::Args)]
@@ -19,13 +23,17 @@ pub(crate) struct Args {
     /// Frames of the path (.ply or .obj), all with the first file's vertex count and faces.
     #[arg(required = true, num_args = 2..)]
     meshes: Vec<PathBuf>,
+    /// TOML configuration (see `elastica config --print-defaults`): its `h2` coefficients and
+    /// `discretization`; the flags override it.
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
     /// The coefficients a0,a1,b1,c1,d1,a2 (published convention: the trace term is weighted by
-    /// (b1 − a1)/8), e.g. 1,1000,100,1,1,1.
-    #[arg(long, allow_hyphen_values = true)]
-    coeffs: H2Coefficients,
-    /// standard, or reference (the published implementation's conventions).
-    #[arg(long, default_value_t = Discretization::Standard)]
-    discretization: Discretization,
+    /// (b1 − a1)/8), e.g. 1,1000,100,1,1,1 (required without --config).
+    #[arg(long, allow_hyphen_values = true, required_unless_present = "config")]
+    coeffs: Option<H2Coefficients>,
+    /// standard (default), or reference (the published implementation's conventions).
+    #[arg(long)]
+    discretization: Option<Discretization>,
 }
 
 /// The report: energy and terms in the unit the coefficients imply (see `energy::h2`).
@@ -44,9 +52,11 @@ struct Report {
 }
 
 pub(crate) fn run(args: &Args, output: Output) -> CommandResult {
+    // The coefficients are checked by the energy (with the flags' messages, e.g. `invalid b1`).
+    let config = with_h2_flags(args.config.as_deref(), args.coeffs, args.discretization)?;
     let sequence = MeshSequence::load(&args.meshes)?;
     let frames: Vec<&[f64]> = sequence.frames.iter().map(|f| f.as_flattened()).collect();
-    let result = h2_path_energy(&frames, &sequence.faces, args.coeffs, args.discretization)
+    let result = h2_path_energy(&frames, &sequence.faces, config.h2, config.discretization)
         .map_err(|e| locate(e, &args.meshes))?;
     let norm = |g: &[f64]| g.iter().map(|g| g * g).sum::<f64>().sqrt();
     let (g, k) = (&result.gradient, frames[0].len());
@@ -60,7 +70,7 @@ pub(crate) fn run(args: &Args, output: Output) -> CommandResult {
         terms: result.terms,
         gradient_norm: norm(&result.gradient),
         interior_gradient_norm: norm(interior),
-        discretization: args.discretization,
+        discretization: config.discretization,
         n_frames: frames.len(),
     })
 }

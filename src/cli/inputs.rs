@@ -2,7 +2,8 @@
 
 use std::path::{Path, PathBuf};
 
-use elastica::energy::h2::{DEGENERATE_TOL, Discretization};
+use elastica::energy::Discretization;
+use elastica::energy::h2::DEGENERATE_TOL;
 use elastica::error::{Defect, Error};
 use elastica::mesh::{Mesh, MeshSequence, degenerate_faces, read_mesh};
 

@@ -4,14 +4,16 @@
 //! target's size) and then time refinement. The source is first pre-aligned to the target
 //! (`--prealign` / `matching.prealign`: `rigid` by default, `similarity` or `none`), so the frames
 //! are in the target's frame. Writes the path's frames, `report.json` (with the fidelity before
-//! and after, and `prealignment`: the motion `x ↦ s R x + t` found, or null), `energy.svg` and
-//! `path.png` (the frames, then the target).
+//! and after, `prealignment`: the motion `x ↦ s R x + t` found, or null, and `fit`: Chamfer
+//! and Hausdorff distances of the last frame to the target), `energy.svg` and `path.png` (the
+//! frames, then the target).
 
 use std::path::PathBuf;
 
 use elastica::Error;
 use elastica::config::Config;
 use elastica::energy::varifold::varifold;
+use elastica::eval::{chamfer, hausdorff};
 use elastica::mesh::Mesh;
 use elastica::problem::matching::{MatchResult, match_meshes};
 use elastica::problem::prealign::Prealign;
@@ -84,6 +86,7 @@ pub(crate) fn solve(
         r#final,
         relative: r#final / initial,
     };
+    let fit = fit_to_target(&mesh, frames.last().expect("a path has frames"), target)?;
     let path = PathFrames {
         subdir: String::new(),
         faces: mesh.faces,
@@ -96,5 +99,28 @@ pub(crate) fn solve(
         "prealignment".to_string(),
         serde_json::to_value(prealignment).expect("a pre-alignment is plain numbers"),
     );
+    result.extra.insert("fit".to_string(), fit);
+
     Ok(result)
+}
+
+/// How well the last frame (`positions` in `mesh`'s connectivity) fits the target, by
+/// vertex-to-surface distances both ways (unit of the positions): the area-weighted Chamfer
+/// distance and the Hausdorff distance ([`elastica::eval`]).
+fn fit_to_target(
+    mesh: &Mesh,
+    positions: &[f64],
+    target: &Mesh,
+) -> Result<serde_json::Value, Error> {
+    let last = mesh.with_positions(positions);
+    let c = chamfer(&last, target)?;
+    let h = hausdorff(&last, target)?;
+    Ok(serde_json::json!({
+        "chamfer": c.chamfer,
+        "chamfer_to_target": c.a_to_b,
+        "chamfer_from_target": c.b_to_a,
+        "hausdorff": h.hausdorff,
+        "hausdorff_to_target": h.a_to_b,
+        "hausdorff_from_target": h.b_to_a,
+    }))
 }

@@ -57,14 +57,10 @@ pub(crate) fn run(args: &Args, output: Output) -> CommandResult {
     let metric = config.metric(&template.faces, n)?;
     let faces = FaceIndex::new(&template.faces, n)?;
     let ends: Vec<Vec<f64>> = samples.iter().map(Mesh::positions_flat).collect();
-    let params = config.varifold_params(1.0);
     let input = if registered {
         Samples::Registered(&ends)
     } else {
-        Samples::Unregistered {
-            meshes: &samples,
-            params,
-        }
+        Samples::Unregistered(&samples)
     };
     let mean = karcher_mean(
         &metric,
@@ -72,7 +68,7 @@ pub(crate) fn run(args: &Args, output: Output) -> CommandResult {
         &faces,
         &template.positions_flat(),
         &input,
-        &config.mean,
+        &config.mean(),
         &run.context(),
     )?;
     let paths: Vec<PathFrames> = mean

@@ -1,35 +1,25 @@
 //! `elastica varifold SOURCE TARGET --sigma S`: the varifold distance² of two meshes of any
 //! connectivity and the norm of its gradient with respect to the source's vertices.
+//!
+//! The kernels, precision and truncation are those of `--config FILE` (its `[varifold]` and
+//! `discretization`: the fidelity of a run, e.g. its `config.toml`), overridden by the flags.
+//! Without a file they are the defaults of the flags below, exact (truncation 0, not the
+//! configuration's 1e-14 of the fidelity terms), and the oriented kernels need `--sigma-n`.
 
+use std::error::Error;
 use std::fmt;
 use std::path::PathBuf;
 
 use clap::ValueEnum;
+use elastica::config::{Config, VarifoldConfig};
+use elastica::energy::Discretization;
 use elastica::energy::varifold::{
-    Discretization, OrientationKernel, Precision, SpatialKernel, VarifoldParams, varifold,
+    OrientationKind, Precision, SpatialKernel, VarifoldParams, varifold,
 };
 use elastica::mesh::read_mesh;
 use serde::Serialize;
 
 use super::{CommandResult, Output};
-
-/// Orientation kernel names.
-#[derive(Clone, Copy, Debug, ValueEnum)]
-enum Kernel {
-    Current,
-    Absolute,
-    Unoriented,
-    Oriented,
-    UnorientedGaussian,
-    Constant,
-}
-
-/// Spatial kernel names.
-#[derive(Clone, Copy, Debug, ValueEnum)]
-enum Spatial {
-    Gaussian,
-    Cauchy,
-}
 
 #[derive(clap::Args)]
 pub(crate) struct Args {
@@ -40,75 +30,68 @@ pub(crate) struct Args {
     /// Spatial scale σ in the meshes' unit (e.g. 0.4 down to 0.025 for bodies in metres).
     #[arg(long, allow_hyphen_values = true)]
     sigma: f64,
-    /// Orientation kernel ζ(u) of the normals' cosine u: current u, absolute |u|, unoriented
-    /// (Binet) u², oriented exp(2(u−1)/σ_n²), unoriented-gaussian exp(2(u²−1)/σ_n²), constant 1.
-    #[arg(long, value_enum, default_value_t = Kernel::Unoriented)]
-    kernel: Kernel,
-    /// σ_n of the oriented and unoriented-gaussian kernels (required by those, refused by the
-    /// others).
+    /// TOML configuration (see `elastica config --print-defaults`): its `[varifold]` kernels,
+    /// σ_n, precision and truncation and its `discretization`; the flags override it.
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
+    /// Orientation kernel ζ(u) of the normals' cosine u (default: unoriented).
+    #[arg(long, value_enum)]
+    kernel: Option<OrientationKind>,
+    /// σ_n of the oriented and unoriented-gaussian kernels (required by those without
+    /// --config, refused by the others).
     #[arg(long, allow_hyphen_values = true)]
     sigma_n: Option<f64>,
-    /// Spatial kernel: exp(−r²/σ²) or 1/(1 + r²/σ²).
-    #[arg(long, value_enum, default_value_t = Spatial::Gaussian)]
-    spatial: Spatial,
-    /// standard (exact areas), or reference (areas clamped below at 1e-3 as the published code).
-    #[arg(long, default_value_t = Discretization::Standard)]
-    discretization: Discretization,
-    /// Pair arithmetic: f64, or f32 with f64 sums across blocks (about 1e-5 relative).
-    #[arg(long, value_enum, default_value_t = PrecisionArg::F64)]
-    precision: PrecisionArg,
+    /// Spatial kernel k of the squared distance r² (default: gaussian).
+    #[arg(long, value_enum)]
+    spatial: Option<SpatialKernel>,
+    /// Discretisation (default: standard; reference clamps areas below at 1e-3 as the published
+    /// code).
+    #[arg(long, value_enum)]
+    discretization: Option<Discretization>,
+    /// Pair arithmetic (default: f64).
+    #[arg(long, value_enum)]
+    precision: Option<Precision>,
     /// Certified truncation τ in [0, 1): skip face blocks whose kernel bound is ≤ τ; each inner
-    /// product then loses at most τ · (source area) · (target area). 0 is exact.
-    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
-    truncation: f64,
-}
-
-/// Pair arithmetic names.
-#[derive(Clone, Copy, Debug, ValueEnum)]
-enum PrecisionArg {
-    F64,
-    F32,
+    /// product then loses at most τ · (source area) · (target area). 0 (default without
+    /// --config) is exact.
+    #[arg(long, allow_hyphen_values = true)]
+    truncation: Option<f64>,
 }
 
 impl Args {
-    fn params(&self) -> Result<VarifoldParams, String> {
-        let needs = matches!(self.kernel, Kernel::Oriented | Kernel::UnorientedGaussian);
-        let name = self
-            .kernel
-            .to_possible_value()
-            .map(|v| v.get_name().to_owned())
-            .unwrap_or_default();
-        let sigma_n = match (needs, self.sigma_n) {
-            (true, Some(s)) => s,
-            (true, None) => return Err(format!("--kernel {name} needs --sigma-n")),
-            (false, Some(_)) => {
-                return Err(format!("--sigma-n has no effect with --kernel {name}"));
-            }
-            (false, None) => 0.0,
-        };
-        let orientation = match self.kernel {
-            Kernel::Current => OrientationKernel::Current,
-            Kernel::Absolute => OrientationKernel::Absolute,
-            Kernel::Unoriented => OrientationKernel::Unoriented,
-            Kernel::Oriented => OrientationKernel::Oriented { sigma_n },
-            Kernel::UnorientedGaussian => OrientationKernel::UnorientedGaussian { sigma_n },
-            Kernel::Constant => OrientationKernel::Constant,
-        };
-        let spatial = match self.spatial {
-            Spatial::Gaussian => SpatialKernel::Gaussian,
-            Spatial::Cauchy => SpatialKernel::Cauchy,
-        };
-        Ok(VarifoldParams {
-            sigma: self.sigma,
-            spatial,
-            orientation,
-            discretization: self.discretization,
-            precision: match self.precision {
-                PrecisionArg::F64 => Precision::F64,
-                PrecisionArg::F32 => Precision::F32,
+    /// The configuration's varifold at `--sigma` with the flags applied.
+    fn params(&self) -> Result<VarifoldParams, Box<dyn Error>> {
+        let mut config = match &self.config {
+            Some(path) => Config::from_file(path)?,
+            None => Config {
+                varifold: VarifoldConfig {
+                    truncation: 0.0,
+                    ..VarifoldConfig::default()
+                },
+                ..Config::default()
             },
-            truncation: self.truncation,
-        })
+        };
+        let v = &mut config.varifold;
+        v.kernel = self.kernel.unwrap_or(v.kernel);
+        v.spatial = self.spatial.unwrap_or(v.spatial);
+        v.precision = self.precision.unwrap_or(v.precision);
+        v.truncation = self.truncation.unwrap_or(v.truncation);
+        let name = v.kernel.to_possible_value().expect("no kernel is hidden");
+        let name = name.get_name();
+        match (v.kernel.uses_sigma_n(), self.sigma_n) {
+            (true, Some(sigma_n)) => v.sigma_n = sigma_n,
+            (true, None) if self.config.is_none() => {
+                return Err(format!("--kernel {name} needs --sigma-n").into());
+            }
+            (false, Some(_)) => {
+                return Err(format!("--sigma-n has no effect with --kernel {name}").into());
+            }
+            _ => {}
+        }
+        if let Some(discretization) = self.discretization {
+            config.discretization = discretization;
+        }
+        Ok(config.varifold_params(self.sigma))
     }
 }
 

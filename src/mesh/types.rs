@@ -156,6 +156,24 @@ impl Mesh {
     pub fn area(&self) -> f64 {
         self.face_areas().iter().sum()
     }
+
+    /// Mean edge length: the mean of the three edge lengths of every face (an interior edge
+    /// counts once per face); 0 for a mesh without faces.
+    pub fn mean_edge_length(&self) -> f64 {
+        let total: f64 = (0..self.n_faces())
+            .map(|f| {
+                let [a, b, c] = self.corners(f);
+                vec3::norm(vec3::sub(a, b))
+                    + vec3::norm(vec3::sub(b, c))
+                    + vec3::norm(vec3::sub(c, a))
+            })
+            .sum();
+        if self.n_faces() == 0 {
+            0.0
+        } else {
+            total / (3 * self.n_faces()) as f64
+        }
+    }
 }
 
 /// Frames of one connectivity: `frames[s][v]` is vertex `v` at frame `s`.

@@ -24,7 +24,9 @@ use crate::mesh::Mesh;
 use crate::mesh::geometry::FaceIndex;
 use crate::mesh::remesh::{decimate, subdivide_midpoint};
 use crate::problem::path::{Frames, PathEnergy, assemble_frames, resample};
-use crate::problem::prealign::{Prealign, PrealignOptions, Prealignment, prealign};
+use crate::problem::prealign::{
+    Prealign, PrealignOptions, Prealignment, prealign, principal_extents,
+};
 use crate::problem::precondition::PathPreconditioner;
 use crate::problem::solve::{SolveContext, SolverConfig, StageReport, run_preconditioned_stage};
 
@@ -38,17 +40,47 @@ pub struct FidelityStage {
     pub lambda: f64,
 }
 
+impl FidelityStage {
+    /// A schedule has at least one stage, each with σ and λ finite and > 0; the error names
+    /// `{section}.stages` (for matching and means alike).
+    pub fn validate_schedule(section: &str, stages: &[FidelityStage]) -> Result<(), Error> {
+        let bad = |message: String| {
+            Err(Error::BadParameter {
+                name: format!("{section}.stages"),
+                message,
+            })
+        };
+        if stages.is_empty() {
+            return bad("at least one (sigma, lambda) stage is needed".into());
+        }
+        match stages.iter().enumerate().find(|(_, s)| {
+            !(s.sigma.is_finite() && s.sigma > 0.0 && s.lambda.is_finite() && s.lambda > 0.0)
+        }) {
+            Some((i, s)) => bad(format!(
+                "stage {i}: sigma {} and lambda {} must be finite and > 0",
+                s.sigma, s.lambda
+            )),
+            None => Ok(()),
+        }
+    }
+}
+
 /// Settings of [`match_meshes`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct MatchingConfig {
     /// The multiscale schedule, for a body of [`MatchingConfig::reference_size`]
-    /// (metres): σ from 0.4 down to 0.025, λ from 1e2 up to 1e8.
+    /// (metres): σ 0.4, 0.1, 0.05 with λ 1e2, 1e4, 1e6. The thesis' latent matching (eq. 7.3)
+    /// goes on to σ = 0.025, λ = 1e8; with free vertices that stage measured worse on the
+    /// 1,229-vertex bodies: on s02 arms raised → its T-pose scan it took 1,607 iterations and
+    /// stretched a thumb vertex 23 cm out (Hausdorff 0.109 m against 0.042 m without it, Chamfer
+    /// 0.0026 against 0.0030 m; issue 10 note).
     pub stages: Vec<FidelityStage>,
-    /// Rescale the schedule to the data: with `s` = the target's largest
-    /// bounding-box extent / `reference_size`, each stage uses `σ·s` and
-    /// `λ/s²` (the H2 terms that dominate scale like length², the varifold
-    /// like length⁴, so this keeps their balance).
+    /// Rescale the schedule to the data: with `s` = the target's largest extent along its
+    /// principal axes (its bounding box in its own principal frame, so a rotated scan gets the
+    /// same schedule; [`principal_extents`]) / `reference_size`, each stage uses `σ·s` and
+    /// `λ/s²` (the H2 terms that dominate scale like length², the varifold like length⁴, so
+    /// this keeps their balance).
     pub scale_to_data: bool,
     /// Size the schedule is written for (1.7: a standing adult, metres).
     pub reference_size: f64,
@@ -65,7 +97,11 @@ pub struct MatchingConfig {
     /// (default: `x ↦ R x + t`) or `similarity` (`x ↦ s R x + t`), found by
     /// [`crate::problem::prealign::prealign`] with the varifold kernels below.
     pub prealign: Prealign,
-    /// Orientation kernel and discretisation of the varifold (σ is set per stage).
+    /// Kernels, discretisation, precision and truncation of the varifold fidelity and of the
+    /// pre-alignment (σ is set per stage). Not a key of this section: the one route from a
+    /// configuration is [`crate::config::Config::matching`], which fills it from `[varifold]` and
+    /// `discretization` (as [`crate::config::Config::mean`] does for means); `None` (settings
+    /// built in code) is [`VarifoldParams::new`], exact.
     #[serde(skip)]
     pub varifold: Option<VarifoldParams>,
     pub solver: SolverConfig,
@@ -86,10 +122,6 @@ impl Default for MatchingConfig {
                 FidelityStage {
                     sigma: 0.05,
                     lambda: 1e6,
-                },
-                FidelityStage {
-                    sigma: 0.025,
-                    lambda: 1e8,
                 },
             ],
             scale_to_data: true,
@@ -112,23 +144,7 @@ impl MatchingConfig {
                 message,
             })
         };
-        if self.stages.is_empty() {
-            return bad(
-                "stages",
-                "at least one (sigma, lambda) stage is needed".into(),
-            );
-        }
-        for (i, s) in self.stages.iter().enumerate() {
-            if !(s.sigma.is_finite() && s.sigma > 0.0 && s.lambda.is_finite() && s.lambda > 0.0) {
-                return bad(
-                    "stages",
-                    format!(
-                        "stage {i}: sigma {} and lambda {} must be finite and > 0",
-                        s.sigma, s.lambda
-                    ),
-                );
-            }
-        }
+        FidelityStage::validate_schedule("matching", &self.stages)?;
         if self.frames.is_empty()
             || self.frames[0] < 2
             || self.frames.windows(2).any(|w| w[1] <= w[0])
@@ -272,7 +288,7 @@ where
     config.validate()?;
     let base = config.varifold.unwrap_or_else(|| VarifoldParams::new(1.0));
     let s = if config.scale_to_data {
-        let e = target.bounding_box().extent();
+        let e = principal_extents(target)?;
         e[0].max(e[1]).max(e[2]) / config.reference_size
     } else {
         1.0
@@ -285,7 +301,6 @@ where
             lambda: st.lambda / (s * s),
         })
         .collect();
-    let last_stage = *stages.last().expect("validated: at least one stage");
 
     let prealignment = match config.prealign {
         Prealign::None => None,
@@ -307,6 +322,8 @@ where
         }
         None => source,
     };
+
+    let last_stage = *stages.last().expect("validated: at least one stage");
 
     // Multiresolution: start on a decimated source.
     let mut mesh = if config.multires_levels > 0 {
@@ -353,13 +370,15 @@ where
         };
         let skip = usize::from(!config.symmetric);
         let x0: Vec<f64> = path[skip..].concat();
-        // Only a single free frame: with more, the fidelity's curvature on the last one breaks
-        // the time structure the preconditioner assumes (measured worse, see the issue 10 note).
+        // With several free frames the fidelity's curvature on the last one breaks the product
+        // form, so the assembled whole-path model is factorised instead.
         let preconditioner = match energy.h2_metric() {
-            Some(metric) if config.solver.precondition && n_frames - skip == 1 => {
+            Some(metric) if config.solver.precondition => {
+                let free = n_frames - skip;
                 let p = PathPreconditioner::new(metric, n_frames, (skip..n_frames).collect())?;
                 let end = &x0[x0.len() - 3 * mesh.n_vertices()..];
                 let p = p.with_end_curvature(end_translation_curvature(&problem, &x0), end)?;
+                let p = if free > 1 { p.coupled(n_frames)? } else { p };
                 Some(Box::new(p) as Box<dyn solvers::Preconditioner>)
             }
             _ => None,

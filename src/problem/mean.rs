@@ -27,6 +27,12 @@ pub struct MeanConfig {
     /// `(σ, λ)` schedule for unregistered samples (unused for registered ones),
     /// in the data's units.
     pub stages: Vec<FidelityStage>,
+    /// Kernels, discretisation, precision and truncation of the varifold end terms (σ is set
+    /// per stage). Not a key of this section: [`crate::config::Config::mean`] fills it from
+    /// `[varifold]` and `discretization`, as [`crate::config::Config::matching`] does for
+    /// matching; `None` (settings built in code) is [`VarifoldParams::new`], exact.
+    #[serde(skip)]
+    pub varifold: Option<VarifoldParams>,
     pub solver: SolverConfig,
 }
 
@@ -44,8 +50,24 @@ impl Default for MeanConfig {
                     lambda: 1e8,
                 },
             ],
+            varifold: None,
             solver: SolverConfig::default(),
         }
+    }
+}
+
+impl MeanConfig {
+    /// At least 2 frames, a valid `(σ, λ)` schedule (see [`FidelityStage::validate_schedule`])
+    /// and a valid solver; the error names the key, e.g. `mean.frames`.
+    pub fn validate(&self) -> Result<(), Error> {
+        if self.frames < 2 {
+            return Err(Error::BadParameter {
+                name: "mean.frames".into(),
+                message: format!("{} (need at least 2)", self.frames),
+            });
+        }
+        FidelityStage::validate_schedule("mean", &self.stages)?;
+        self.solver.validate()
     }
 }
 
@@ -53,11 +75,9 @@ impl Default for MeanConfig {
 pub enum Samples<'a> {
     /// Flat coordinates in the template's connectivity.
     Registered(&'a [Vec<f64>]),
-    /// Meshes of any connectivity, compared with the varifold `params` (σ set per stage).
-    Unregistered {
-        meshes: &'a [Mesh],
-        params: VarifoldParams,
-    },
+    /// Meshes of any connectivity, compared with the varifold of [`MeanConfig::varifold`] (σ
+    /// set per stage).
+    Unregistered(&'a [Mesh]),
 }
 
 struct Mean<'a, E, M> {
@@ -172,7 +192,7 @@ pub fn karcher_mean<E: PathEnergy, M: FrameMap>(
             }
             (ends.len(), vec![None])
         }
-        Samples::Unregistered { meshes, .. } => (
+        Samples::Unregistered(meshes) => (
             meshes.len(),
             config.stages.iter().copied().map(Some).collect(),
         ),
@@ -194,10 +214,10 @@ pub fn karcher_mean<E: PathEnergy, M: FrameMap>(
     for (k, stage) in stages.iter().enumerate() {
         let (ends, fidelity): (&[Vec<f64>], _) = match (samples, stage) {
             (Samples::Registered(ends), _) => (ends, None),
-            (Samples::Unregistered { meshes, params }, Some(st)) => {
+            (Samples::Unregistered(meshes), Some(st)) => {
                 let p = VarifoldParams {
                     sigma: st.sigma,
-                    ..*params
+                    ..config.varifold.unwrap_or_else(|| VarifoldParams::new(1.0))
                 };
                 let targets = meshes
                     .iter()
@@ -205,7 +225,7 @@ pub fn karcher_mean<E: PathEnergy, M: FrameMap>(
                     .collect::<Result<Vec<_>, _>>()?;
                 (&[][..], Some((targets, template_faces, st.lambda)))
             }
-            (Samples::Unregistered { .. }, None) => unreachable!("unregistered stages are Some"),
+            (Samples::Unregistered(_), None) => unreachable!("unregistered stages are Some"),
         };
         let problem = Mean {
             energy,

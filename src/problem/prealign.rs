@@ -41,7 +41,7 @@ use solvers::{Lbfgs, Minimizer, MinimizerOptions, NoObserver, Objective, StopCri
 use crate::energy::varifold::{
     VarifoldParams, VarifoldTarget, varifold, varifold_distance_from_positions,
 };
-use crate::error::Error;
+use crate::error::{Error, parse_name};
 use crate::mesh::Mesh;
 use crate::mesh::align::{Centring, RigidMotion, centre};
 use crate::mesh::geometry::FaceIndex;
@@ -50,8 +50,8 @@ use crate::mesh::vec3::{self, Vec3};
 use crate::objective::TapeObjective;
 
 /// Which pre-alignment [`crate::problem::matching::match_meshes`] runs on the source.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
 pub enum Prealign {
     /// The source is used as it is.
     None,
@@ -66,15 +66,7 @@ impl FromStr for Prealign {
     type Err = Error;
 
     fn from_str(s: &str) -> Result<Self, Error> {
-        match s {
-            "none" => Ok(Prealign::None),
-            "rigid" => Ok(Prealign::Rigid),
-            "similarity" => Ok(Prealign::Similarity),
-            _ => Err(Error::BadParameter {
-                name: "prealign".to_string(),
-                message: format!("{s:?} (expected none, rigid or similarity)"),
-            }),
-        }
+        parse_name("prealign", s)
     }
 }
 
@@ -281,6 +273,27 @@ pub fn prealign(
     }
     found.seconds = started.elapsed().as_secs_f64();
     Ok(found)
+}
+
+/// The extents of `mesh` along its principal axes (max − min of the vertices' projections,
+/// by decreasing second moment): its bounding box in its own principal frame, hence
+/// independent of how the mesh is rotated (for an upright body, the first is its height).
+///
+/// # Errors
+/// As [`prealign`] for an invalid or zero-area mesh.
+pub fn principal_extents(mesh: &Mesh) -> Result<[f64; 3], Error> {
+    let frame = Frame::of(mesh, "mesh")?;
+    Ok([0, 1, 2].map(|i| {
+        let axis: Vec3 = frame.axes.column(i).into_owned().into();
+        let (lo, hi) =
+            mesh.vertices
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &x| {
+                    let t = vec3::dot(axis, x);
+                    (lo.min(t), hi.max(t))
+                });
+        hi - lo
+    }))
 }
 
 /// A mesh's area-weighted centroid, principal axes and RMS radius.

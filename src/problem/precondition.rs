@@ -11,7 +11,21 @@
 //! ```
 //!
 //! is symmetric positive definite, equal to the inverse of `2τ (T ⊗ G)` when all `G_a` are
-//! equal, and costs one sparse Cholesky solve per free frame. `G` behaves like a bilaplacian
+//! equal, and costs one sparse Cholesky solve per free frame.
+//!
+//! A fidelity term on the last free frame ([`PathPreconditioner::with_end_curvature`]) breaks
+//! that product structure when there are several free frames: the end frame is then much
+//! stiffer than the time matrix says. [`PathPreconditioner::coupled`] instead factorises the
+//! assembled model once for the whole path,
+//!
+//! ```text
+//! P = 2τ · ( Σ_s (D_s ⊗ I)ᵀ G_s (D_s ⊗ I)  +  e_m e_mᵀ ⊗ (G'_m − G_m) ),
+//! ```
+//!
+//! with `G_s` the mean metric of step `s`'s free frames, `G'_m` the last frame's metric with the
+//! fidelity's curvature: symmetric positive definite (a sum of semi-definite steps, definite
+//! once a frame is fixed or `a0 > 0`), block-tridiagonal, equal to the product form above when
+//! all `G_a` are equal and there is no fidelity term. `G` behaves like a bilaplacian
 //! (condition number ∝ h⁻⁴ in the edge length h), which is what slows first-order solvers on
 //! fine meshes; `P⁻¹` removes that. The factorisations are formed at the first use and again
 //! whenever a frame has moved by more than [`REFRESH`] times the shape's size since they were.
@@ -21,7 +35,7 @@ use std::sync::Arc;
 use nalgebra::{DMatrix, SymmetricEigen};
 use rayon::prelude::*;
 use solvers::Preconditioner;
-use solvers::sparse::CholeskyFactor;
+use solvers::sparse::{CholeskyFactor, SymmetricPattern};
 
 use crate::energy::h2::{H2Metric, MetricPattern};
 use crate::error::Error;
@@ -50,6 +64,8 @@ pub struct PathPreconditioner {
     size: f64,
     /// `(S ⊗ I) r`, then the frame solves.
     work: Vec<f64>,
+    /// The assembled whole-path model ([`PathPreconditioner::coupled`]), else `None`.
+    coupled: Option<Coupled>,
     /// Factorisations formed so far (for reports and tests).
     factorisations: usize,
 }
@@ -74,8 +90,16 @@ impl PathPreconditioner {
             built_at: Vec::new(),
             size: 0.0,
             work: Vec::new(),
+            coupled: None,
             factorisations: 0,
         })
+    }
+
+    /// Factorises the assembled model of the whole path (module head) instead of the product
+    /// form: one Cholesky factorisation of `m · 3n` unknowns per refresh.
+    pub fn coupled(mut self, n_frames: usize) -> Result<Self, Error> {
+        self.coupled = Some(Coupled::new(&self.pattern, n_frames, &self.free)?);
+        Ok(self)
     }
 
     /// Adds the curvature of a fidelity term on the last free frame (whose value at the shape
@@ -120,6 +144,14 @@ impl PathPreconditioner {
         self.pattern.dim()
     }
 
+    /// Whether the factorisations of the last refresh exist.
+    fn is_formed(&self) -> bool {
+        match &self.coupled {
+            Some(coupled) => coupled.factor.is_some(),
+            None => !self.factors.is_empty(),
+        }
+    }
+
     /// Forms the factorisations at `x` unless they are recent enough.
     fn refresh(&mut self, x: &[f64]) -> Result<(), Error> {
         let moved = self
@@ -129,7 +161,7 @@ impl PathPreconditioner {
             .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
         if !self.built_at.is_empty() && moved <= REFRESH * self.size {
             // recent enough: the factors, or the failure to form them (not retried every call)
-            return if self.factors.is_empty() {
+            return if !self.is_formed() {
                 Err(Error::BadParameter {
                     name: "preconditioner".into(),
                     message: "no factorisation near this point".into(),
@@ -142,12 +174,33 @@ impl PathPreconditioner {
         self.built_at = x.to_vec();
         self.size = diagonal(&x[..k]);
         self.factors = Vec::new();
+        if let Some(coupled) = &mut self.coupled {
+            coupled.factor = None;
+        }
         let m = self.free.len();
         let pattern = &self.pattern;
         let metric = |a: usize| match &self.end {
             Some(end) if a + 1 == m => end,
             _ => &self.metric,
         };
+        if let Some(coupled) = &mut self.coupled {
+            let values: Vec<Vec<f64>> = x
+                .par_chunks_exact(k)
+                .map(|q| self.metric.matrix_values(pattern, q))
+                .collect();
+            let end = self.end.as_ref().map(|end| {
+                let q = &x[(m - 1) * k..];
+                let plain = &values[m - 1];
+                end.matrix_values(pattern, q)
+                    .iter()
+                    .zip(plain)
+                    .map(|(e, p)| e - p)
+                    .collect::<Vec<f64>>()
+            });
+            coupled.factor(&values, end.as_deref())?;
+            self.factorisations += 1;
+            return Ok(());
+        }
         self.factors = x
             .par_chunks_exact(k)
             .enumerate()
@@ -177,6 +230,13 @@ impl Preconditioner for PathPreconditioner {
         if x.len() != self.free.len() * self.frame_len() || self.refresh(x).is_err() {
             return false;
         }
+        if let Some(factor) = self.coupled.as_ref().and_then(|c| c.factor.as_ref()) {
+            z.iter_mut()
+                .zip(r)
+                .for_each(|(zi, ri)| *zi = self.scale * ri);
+            factor.solve_in_place(z);
+            return z.iter().all(|v| v.is_finite());
+        }
         let mut work = std::mem::take(&mut self.work);
         work.resize(r.len(), 0.0);
         self.mix_frames(r, &mut work, 1.0);
@@ -187,6 +247,97 @@ impl Preconditioner for PathPreconditioner {
         self.mix_frames(&work, z, self.scale);
         self.work = work;
         z.iter().all(|v| v.is_finite())
+    }
+}
+
+/// The assembled path model of [`PathPreconditioner::coupled`]: its pattern over the `m` free
+/// frames (frame `a`'s unknowns at `a·k..(a+1)·k`) and, once formed, its factorisation.
+struct Coupled {
+    pattern: SymmetricPattern,
+    /// Per step touching a free frame: the free positions `(a, b)` of its frames (`b = a + 1`
+    /// when both are free), in step order.
+    steps: Vec<(Option<usize>, Option<usize>)>,
+    /// Frame entries `(r, c)` with `r ≠ c` (their transposes fill the off-diagonal blocks).
+    off_diagonal: Vec<usize>,
+    factor: Option<CholeskyFactor>,
+}
+
+impl Coupled {
+    fn new(frame: &MetricPattern, n_frames: usize, free: &[usize]) -> Result<Self, Error> {
+        let (m, k) = (free.len(), frame.dim());
+        let position = |f: usize| free.iter().position(|&g| g == f);
+        let steps: Vec<_> = (0..n_frames - 1)
+            .map(|s| (position(s), position(s + 1)))
+            .filter(|(a, b)| a.is_some() || b.is_some())
+            .collect();
+        let entries = frame.entries();
+        let off_diagonal: Vec<usize> = (0..entries.len())
+            .filter(|&e| entries[e].0 != entries[e].1)
+            .collect();
+        let mut all = Vec::new();
+        for a in 0..m {
+            all.extend(entries.iter().map(|&(r, c)| (a * k + r, a * k + c)));
+        }
+        for &(a, b) in &steps {
+            if let (Some(a), Some(b)) = (a, b) {
+                all.extend(entries.iter().map(|&(r, c)| (b * k + r, a * k + c)));
+                all.extend(
+                    off_diagonal
+                        .iter()
+                        .map(|&e| (b * k + entries[e].1, a * k + entries[e].0)),
+                );
+            }
+        }
+        let pattern =
+            SymmetricPattern::new(m * k, &all).map_err(Error::sparse("path preconditioner"))?;
+        Ok(Coupled {
+            pattern,
+            steps,
+            off_diagonal,
+            factor: None,
+        })
+    }
+
+    /// Assembles the model from the frame matrices `values[a]` (entries of the frame pattern)
+    /// and the end frame's extra `G'_m − G_m`, and factorises it.
+    fn factor(&mut self, values: &[Vec<f64>], end: Option<&[f64]>) -> Result<(), Error> {
+        let (m, e) = (values.len(), values[0].len());
+        let mut diagonal = vec![0.0; m * e];
+        let mut off = Vec::new();
+        for &(a, b) in &self.steps {
+            let step: Vec<f64> = match (a, b) {
+                (Some(a), Some(b)) => values[a]
+                    .iter()
+                    .zip(&values[b])
+                    .map(|(x, y)| 0.5 * (x + y))
+                    .collect(),
+                (Some(a), None) | (None, Some(a)) => values[a].clone(),
+                (None, None) => unreachable!("steps touch a free frame"),
+            };
+            for frame in [a, b].into_iter().flatten() {
+                diagonal[frame * e..(frame + 1) * e]
+                    .iter_mut()
+                    .zip(&step)
+                    .for_each(|(d, v)| *d += v);
+            }
+            if a.is_some() && b.is_some() {
+                off.extend(step.iter().map(|v| -v));
+                off.extend(self.off_diagonal.iter().map(|&i| -step[i]));
+            }
+        }
+        if let Some(end) = end {
+            diagonal[(m - 1) * e..]
+                .iter_mut()
+                .zip(end)
+                .for_each(|(d, v)| *d += v);
+        }
+        diagonal.extend(off);
+        let factor = self
+            .pattern
+            .factor(&diagonal)
+            .map_err(Error::sparse("path preconditioner"))?;
+        self.factor = Some(factor);
+        Ok(())
     }
 }
 

@@ -32,7 +32,7 @@ use solvers::{
 use std::collections::BTreeMap;
 use std::sync::Arc;
 
-use solvers::sparse::{GeneralPattern, SparseError};
+use solvers::sparse::GeneralPattern;
 
 use crate::energy::h2::{H2Metric, PairPattern};
 use crate::energy::latent::FrameMap;
@@ -406,7 +406,7 @@ impl<'m> SparseNewtonStep<'m> {
                 }
             }
         }
-        let pattern = GeneralPattern::new(3 * n, &entries).map_err(sparse_error)?;
+        let pattern = GeneralPattern::new(3 * n, &entries).map_err(Error::sparse("shooting Jacobian"))?;
         Ok(SparseNewtonStep {
             metric,
             pairs,
@@ -666,13 +666,6 @@ struct Counts {
     /// `|Φ|` and `‖Φ‖∞` at the last iterate.
     size: f64,
     last: f64,
-}
-
-fn sparse_error(e: SparseError) -> Error {
-    Error::BadParameter {
-        name: "shooting jacobian".into(),
-        message: e.to_string(),
-    }
 }
 
 /// The initial velocity (per unit time) of a discrete path with frames at

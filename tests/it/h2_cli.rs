@@ -3,7 +3,8 @@
 use std::path::Path;
 use std::process::Command;
 
-use elastica::energy::h2::{Discretization, H2Coefficients, h2_path_energy};
+use elastica::energy::Discretization;
+use elastica::energy::h2::{H2Coefficients, h2_path_energy};
 use elastica::mesh::generators::{Axis, bend, icosphere, uv_torus};
 use elastica::mesh::write_mesh;
 
@@ -96,4 +97,61 @@ fn bad_coefficients_fail() {
     ]);
     assert!(!ok);
     assert!(stderr.contains("invalid b1"), "{stderr}");
+}
+
+#[test]
+fn energy_reads_a_config_file_and_flags_override_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let sphere = icosphere(1, 1.0);
+    let (a, b) = (dir.path().join("a.ply"), dir.path().join("b.ply"));
+    write_mesh(&a, &sphere).unwrap();
+    write_mesh(&b, &bend(&sphere, Axis::X, 0.7)).unwrap();
+    let config = dir.path().join("config.toml");
+    std::fs::write(
+        &config,
+        "discretization = \"reference\"\n[h2]\na0 = 1.0\na1 = 1000.0\nb1 = 100.0\nc1 = 1.0\nd1 = 1.0\na2 = 1.0\n",
+    )
+    .unwrap();
+    let energy = |extra: &[&str]| {
+        let mut args = vec!["energy", path_str(&a), path_str(&b), "--json"];
+        args.extend(extra);
+        let (ok, stdout, stderr) = run(&args);
+        assert!(ok, "{extra:?}: {stderr}");
+        let report: serde_json::Value =
+            serde_json::from_str(stdout.lines().last().unwrap()).unwrap();
+        report["energy"].as_f64().unwrap()
+    };
+    let thesis = ["--coeffs", "1,1000,100,1,1,1"];
+    let from_file = energy(&["--config", path_str(&config)]);
+    assert_eq!(
+        from_file,
+        energy(&[&thesis[..], &["--discretization", "reference"]].concat())
+    );
+    // The flags override the file.
+    let standard = energy(&[
+        "--config",
+        path_str(&config),
+        "--discretization",
+        "standard",
+    ]);
+    assert_eq!(standard, energy(&thesis));
+    assert_ne!(standard, from_file);
+    let body = energy(&[
+        "--config",
+        path_str(&config),
+        "--coeffs",
+        "1,100,100,1,100,1",
+    ]);
+    assert_eq!(
+        body,
+        energy(&[
+            "--coeffs",
+            "1,100,100,1,100,1",
+            "--discretization",
+            "reference"
+        ])
+    );
+    // Without a file the coefficients stay required.
+    let (ok, _, stderr) = run(&["energy", path_str(&a), path_str(&b)]);
+    assert!(!ok && stderr.contains("--coeffs"), "{stderr}");
 }

@@ -4,7 +4,8 @@
 
 use autodiff::check::{CheckOptions, check};
 use autodiff::{Function, Scalar, Var};
-use elastica::energy::h2::{Discretization, H2Coefficients, H2Metric, H2Terms, StackedPath};
+use elastica::energy::Discretization;
+use elastica::energy::h2::{H2Coefficients, H2Metric, H2Terms, StackedPath};
 use elastica::mesh::Mesh;
 use elastica::mesh::generators::{Axis, bend, icosphere};
 use rand::rngs::StdRng;

@@ -7,9 +7,8 @@ use std::path::PathBuf;
 
 use autodiff::check::{CheckOptions, check};
 use autodiff::{Dual, Function, Scalar, Tape, Var};
-use elastica::energy::h2::{
-    Discretization, H2Coefficients, H2Metric, H2Terms, Kernel, StackedPath,
-};
+use elastica::energy::Discretization;
+use elastica::energy::h2::{H2Coefficients, H2Metric, H2Terms, Kernel, StackedPath};
 use elastica::mesh::generators::{Axis, bend, icosphere, twist};
 use elastica::mesh::{Mesh, read_mesh};
 use rand::rngs::StdRng;

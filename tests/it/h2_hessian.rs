@@ -3,7 +3,8 @@
 //! discretisations; symmetric.
 
 use autodiff::{Dual, Tape};
-use elastica::energy::h2::{Discretization, H2Coefficients, H2Metric, StackedPath};
+use elastica::energy::Discretization;
+use elastica::energy::h2::{H2Coefficients, H2Metric, StackedPath};
 use elastica::mesh::generators::{Axis, bend, icosphere};
 use rand::rngs::StdRng;
 

@@ -4,7 +4,8 @@
 //! factorisable in both discretisations.
 
 use autodiff::{Function, Scalar, Tape, Var};
-use elastica::energy::h2::{Discretization, H2Coefficients, H2Metric};
+use elastica::energy::Discretization;
+use elastica::energy::h2::{H2Coefficients, H2Metric};
 use elastica::mesh::generators::{Axis, bend, icosphere};
 use rand::rngs::StdRng;
 

@@ -3,9 +3,8 @@
 //! bilinearity of `G_q`, and input errors.
 
 use autodiff::Tape;
-use elastica::energy::h2::{
-    Discretization, H2Coefficients, H2Evaluation, H2Metric, h2_path_energy,
-};
+use elastica::energy::Discretization;
+use elastica::energy::h2::{H2Coefficients, H2Evaluation, H2Metric, h2_path_energy};
 use elastica::error::{Defect, Error, PathPoint};
 use elastica::mesh::Mesh;
 use elastica::mesh::generators::{Axis, bend, icosphere, relabel, twist};

@@ -4,7 +4,8 @@
 
 use std::path::PathBuf;
 
-use elastica::energy::h2::{Discretization, H2Coefficients, h2_path_energy};
+use elastica::energy::Discretization;
+use elastica::energy::h2::{H2Coefficients, h2_path_energy};
 use elastica::mesh::read_mesh;
 
 const PUBLISHED: f64 = 1125.690551214378;

@@ -6,7 +6,8 @@
 use std::path::PathBuf;
 
 use autodiff::{Dual, Tape};
-use elastica::energy::h2::{Discretization, H2Coefficients, H2Metric};
+use elastica::energy::Discretization;
+use elastica::energy::h2::{H2Coefficients, H2Metric};
 use elastica::energy::latent::VertexSpace;
 use elastica::mesh::Mesh;
 use elastica::mesh::generators::{Axis, bend, icosphere, twist};

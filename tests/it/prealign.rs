@@ -249,7 +249,7 @@ fn matching_starts_from_the_prealigned_source() {
             &mesh.faces,
             mesh.n_vertices(),
             elastica::config::BODY_COEFFICIENTS,
-            elastica::energy::h2::Discretization::Standard,
+            elastica::energy::Discretization::Standard,
         )
     };
     let config = MatchingConfig {

@@ -3,7 +3,8 @@
 //! gradient tolerance with it, far sooner than without (L-BFGS with `H⁰ = P⁻¹`, and Newton–CG
 //! with P-preconditioned CG).
 
-use elastica::energy::h2::{Discretization, H2Coefficients, H2Metric};
+use elastica::energy::Discretization;
+use elastica::energy::h2::{H2Coefficients, H2Metric};
 use elastica::mesh::generators::{Axis, bend, icosphere};
 use elastica::problem::geodesic::{GeodesicConfig, Parameterization, registered_geodesic};
 use elastica::problem::precondition::PathPreconditioner;
@@ -13,28 +14,44 @@ use solvers::Preconditioner;
 /// The default coefficients of `elastica geodesic`.
 const DEFAULTS: H2Coefficients = H2Coefficients::new(1.0, 100.0, 100.0, 1.0, 100.0, 1.0);
 
-#[test]
-fn preconditioner_inverts_the_frozen_metric_hessian() {
+/// A bent sphere's metric, its pattern, its shape `q` and `G_q`'s values.
+fn bent_sphere_metric() -> (H2Metric, Vec<f64>) {
     let sphere = icosphere(2, 1.0);
     let q = bend(&sphere, Axis::X, 0.5).positions_flat();
-    let n3 = q.len();
-    let metric = H2Metric::new(&sphere.faces, n3 / 3, DEFAULTS, Discretization::Standard).unwrap();
+    let metric = H2Metric::new(
+        &sphere.faces,
+        q.len() / 3,
+        DEFAULTS,
+        Discretization::Standard,
+    )
+    .unwrap();
+    (metric, q)
+}
+
+/// `2τ (T ⊗ G) v` for `m` free frames of an `n_frames`-frame path that all sit at `q`: the
+/// interior frames (`T = tridiag(−1, 2, −1)`), or with `free_end` every frame but the first
+/// (the last diagonal entry of `T` is then 1).
+fn frozen_hessian_times(
+    metric: &H2Metric,
+    q: &[f64],
+    n_frames: usize,
+    free_end: bool,
+    v: &[f64],
+) -> Vec<f64> {
     let pattern = metric.matrix_pattern().unwrap();
-    let g = metric.matrix_values(&pattern, &q);
-    // 6 frames, the 4 interior ones free, all at q: H = 2τ (T ⊗ G), T = tridiag(−1, 2, −1)
-    let (n_frames, m) = (6, 4);
+    let g = metric.matrix_values(&pattern, q);
+    let n3 = q.len();
+    let m = v.len() / n3;
     let tau = metric.tau(n_frames);
-    let v: Vec<f64> = (0..m * n3)
-        .map(|i| ((i * 7 % 11) as f64 - 5.0) * 0.1)
-        .collect();
     let mut gv = vec![0.0; m * n3];
     for a in 0..m {
         pattern.multiply(&g, &v[a * n3..(a + 1) * n3], &mut gv[a * n3..(a + 1) * n3]);
     }
-    let hv: Vec<f64> = (0..m * n3)
+    (0..m * n3)
         .map(|i| {
             let (a, k) = (i / n3, i % n3);
-            let mut t = 2.0 * gv[i];
+            let diagonal = if free_end && a + 1 == m { 1.0 } else { 2.0 };
+            let mut t = diagonal * gv[i];
             if a > 0 {
                 t -= gv[(a - 1) * n3 + k];
             }
@@ -43,17 +60,104 @@ fn preconditioner_inverts_the_frozen_metric_hessian() {
             }
             2.0 * tau * t
         })
+        .collect()
+}
+
+/// `max |P⁻¹ H v − v|` for the preconditioner of these free frames, product or coupled form.
+fn inversion_error(free_end: bool, coupled: bool) -> f64 {
+    let (metric, q) = bent_sphere_metric();
+    let n3 = q.len();
+    let n_frames = 6;
+    let free: Vec<usize> = if free_end {
+        (1..n_frames).collect()
+    } else {
+        (1..n_frames - 1).collect()
+    };
+    let m = free.len();
+    let v: Vec<f64> = (0..m * n3)
+        .map(|i| ((i * 7 % 11) as f64 - 5.0) * 0.1)
         .collect();
-    let mut p = PathPreconditioner::new(&metric, n_frames, (1..n_frames - 1).collect()).unwrap();
-    let x = q.repeat(m);
+    let hv = frozen_hessian_times(&metric, &q, n_frames, free_end, &v);
+    let mut p = PathPreconditioner::new(&metric, n_frames, free).unwrap();
+    if coupled {
+        p = p.coupled(n_frames).unwrap();
+    }
     let mut z = vec![0.0; m * n3];
-    assert!(p.apply(&x, &hv, &mut z));
-    let error = z
-        .iter()
-        .zip(&v)
-        .fold(0.0f64, |e, (a, b)| e.max((a - b).abs()));
-    assert!(error < 1e-8, "P⁻¹ H v differs from v by {error:e}");
+    assert!(p.apply(&q.repeat(m), &hv, &mut z));
     assert_eq!(p.factorisations(), 1);
+    z.iter()
+        .zip(&v)
+        .fold(0.0f64, |e, (a, b)| e.max((a - b).abs()))
+}
+
+#[test]
+fn preconditioner_inverts_the_frozen_metric_hessian() {
+    for free_end in [false, true] {
+        for coupled in [false, true] {
+            let error = inversion_error(free_end, coupled);
+            assert!(
+                error < 1e-8,
+                "free end {free_end}, coupled {coupled}: P⁻¹ H v differs from v by {error:e}"
+            );
+        }
+    }
+}
+
+/// With a fidelity's curvature on the end frame: one free frame gives the same `P` in both
+/// forms, and the coupled `P⁻¹` of several free frames is symmetric and positive definite.
+#[test]
+fn coupled_preconditioner_with_end_curvature() {
+    let (metric, q) = bent_sphere_metric();
+    let n3 = q.len();
+    let n_frames = 5;
+    let build = |free: Vec<usize>, coupled: bool| {
+        let p = PathPreconditioner::new(&metric, n_frames, free)
+            .unwrap()
+            .with_end_curvature(1e6, &q)
+            .unwrap();
+        if coupled {
+            p.coupled(n_frames).unwrap()
+        } else {
+            p
+        }
+    };
+    let u: Vec<f64> = (0..4 * n3)
+        .map(|i| ((i * 5 % 13) as f64 - 6.0) * 0.1)
+        .collect();
+    let w: Vec<f64> = (0..4 * n3)
+        .map(|i| ((i * 3 % 7) as f64 - 3.0) * 0.2)
+        .collect();
+    let apply = |p: &mut PathPreconditioner, r: &[f64]| {
+        let mut z = vec![0.0; r.len()];
+        assert!(p.apply(&q.repeat(r.len() / n3), r, &mut z));
+        z
+    };
+    let (one, coupled_one) = (
+        apply(&mut build(vec![n_frames - 1], false), &u[..n3]),
+        apply(&mut build(vec![n_frames - 1], true), &u[..n3]),
+    );
+    let scale = one.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let gap = one
+        .iter()
+        .zip(&coupled_one)
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    assert!(
+        gap < 1e-10 * scale,
+        "one free frame: the forms differ by {gap:e} (scale {scale:e})"
+    );
+
+    let mut p = build((1..n_frames).collect(), true);
+    let (pu, pw) = (apply(&mut p, &u), apply(&mut p, &w));
+    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+    let (uw, wu) = (dot(&u, &pw), dot(&w, &pu));
+    assert!(
+        (uw - wu).abs() < 1e-9 * uw.abs().max(wu.abs()),
+        "not symmetric: {uw} vs {wu}"
+    );
+    assert!(
+        dot(&u, &pu) > 0.0 && dot(&w, &pw) > 0.0,
+        "not positive definite"
+    );
 }
 
 #[test]

@@ -5,7 +5,8 @@ use std::sync::Arc;
 
 use autodiff::check::{CheckOptions, check};
 use elastica::basis::pca;
-use elastica::energy::h2::{Discretization, H2Coefficients, H2Metric};
+use elastica::energy::Discretization;
+use elastica::energy::h2::{H2Coefficients, H2Metric};
 use elastica::energy::latent::{LatentModel, VertexSpace};
 use elastica::mesh::Mesh;
 use elastica::mesh::align::RigidMotion;

@@ -1,6 +1,7 @@
 //! Karcher means and unregistered matching on small generated shapes.
 
-use elastica::energy::h2::{Discretization, H2Coefficients, H2Metric};
+use elastica::energy::Discretization;
+use elastica::energy::h2::{H2Coefficients, H2Metric};
 use elastica::energy::latent::VertexSpace;
 use elastica::energy::varifold::{VarifoldParams, varifold};
 use elastica::error::Error;

@@ -3,9 +3,9 @@
 
 use autodiff::check::{CheckOptions, check};
 use autodiff::function;
+use elastica::energy::Discretization;
 use elastica::energy::varifold::{
-    Discretization, OrientationKernel, VarifoldParams, VarifoldTarget,
-    varifold_distance_from_positions,
+    OrientationKernel, VarifoldParams, VarifoldTarget, varifold_distance_from_positions,
 };
 use elastica::mesh::Mesh;
 use elastica::mesh::generators::{Axis, bend, icosphere, uv_torus};

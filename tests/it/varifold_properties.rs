@@ -4,9 +4,10 @@
 
 use autodiff::{Dual, Tape};
 use elastica::Error;
+use elastica::energy::Discretization;
 use elastica::energy::varifold::{
-    Discretization, OrientationKernel, SpatialKernel, VarifoldParams, VarifoldTarget,
-    inner_product, varifold, varifold_distance_from_positions,
+    OrientationKernel, SpatialKernel, VarifoldParams, VarifoldTarget, inner_product, varifold,
+    varifold_distance_from_positions,
 };
 use elastica::mesh::Mesh;
 use elastica::mesh::align::RigidMotion;

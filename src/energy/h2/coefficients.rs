@@ -4,7 +4,7 @@ use std::str::FromStr;
 
 use serde::Serialize;
 
-use super::Discretization;
+use crate::energy::Discretization;
 use crate::error::Error;
 
 /// The six coefficients in the user-facing convention of the published code: the first-order

@@ -31,9 +31,9 @@ use autodiff::Dual;
 use rayon::prelude::*;
 
 use super::H2Metric;
-use super::discretization::Discretization;
 use super::kernel::{FirstOrderWeights, V3, corner_pair, laplacian, site_area, vertex_area_rule};
 use super::op::{Config, H2Op, Variant, corner, point, tail};
+use crate::energy::Discretization;
 use crate::mesh::geometry::FaceIndex;
 
 /// Local coordinates of one face: (input `X`/`Y`, corner, coordinate), `9ι + 3c + k`.

@@ -20,7 +20,7 @@
 
 use std::sync::Arc;
 
-use solvers::sparse::{CholeskyFactor, SparseError, SymmetricPattern};
+use solvers::sparse::{CholeskyFactor, SymmetricPattern};
 
 use super::H2Metric;
 use super::coefficients::H2Terms;
@@ -95,7 +95,7 @@ impl MetricPattern {
                 star_products(star, |row, col| entries.push((row, col)));
             }
         }
-        let symmetric = SymmetricPattern::new(3 * n, &entries).map_err(sparse_error)?;
+        let symmetric = SymmetricPattern::new(3 * n, &entries).map_err(Error::sparse("H2 metric matrix"))?;
         Ok(MetricPattern {
             n_vertices: n,
             corners,
@@ -136,14 +136,7 @@ impl MetricPattern {
     /// Cholesky factorisation of the symmetric matrix with these values (a Levenberg shift is
     /// added when it is singular, see [`SymmetricPattern::factor`]).
     pub fn factor(&self, values: &[f64]) -> Result<CholeskyFactor, Error> {
-        self.symmetric.factor(values).map_err(sparse_error)
-    }
-}
-
-fn sparse_error(e: SparseError) -> Error {
-    Error::BadParameter {
-        name: "sparse system".into(),
-        message: e.to_string(),
+        self.symmetric.factor(values).map_err(Error::sparse("H2 metric matrix"))
     }
 }
 

@@ -28,12 +28,12 @@
 //! `tape`) that states them plainly and that the fused op is tested against.
 
 mod coefficients;
-mod discretization;
 mod hessian;
 mod incidence;
 mod kernel;
 mod matrix;
 mod op;
+mod scheme;
 mod tape;
 
 use std::sync::Arc;
@@ -42,12 +42,12 @@ use autodiff::{Function, Scalar, Tape, Var};
 use serde::Serialize;
 
 pub use coefficients::{H2Coefficients, H2Terms};
-pub use discretization::Discretization;
-use discretization::Scheme;
 pub use hessian::{PairPattern, StepHessian};
 pub use matrix::MetricPattern;
 use op::{Form, Plan};
+use scheme::Scheme;
 
+use crate::energy::Discretization;
 use crate::error::{Defect, Error, PathPoint};
 use crate::mesh::geometry::FaceIndex;
 use crate::mesh::{Mesh, degenerate_faces};

@@ -30,13 +30,14 @@ use autodiff::{CustomOp, Scalar, View};
 use rayon::prelude::*;
 
 use super::coefficients::H2Terms;
-use super::discretization::{Discretization, Scheme};
 use super::incidence::Incidence;
 use super::kernel::{
     Base, Edges, FirstOrderWeights, V3, acc, add, corner_pair, dot, edges, first_order,
     first_order_adjoint, laplacian, laplacian_adjoint, neg, scale, site_area, site_area_adjoint,
     sub, vertex_area_rule,
 };
+use super::scheme::Scheme;
+use crate::energy::Discretization;
 use crate::mesh::geometry::FaceIndex;
 
 /// Faces per parallel task.

@@ -1,6 +1,8 @@
 //! The spatial kernels `k` and orientation kernels `ζ` of the varifold inner product, as small
 //! types the pair loop is monomorphised over (one loop, no per-pair branches on the kernel
-//! choice).
+//! choice). These are the implementations, not names: the user-facing kernel values are
+//! [`SpatialKernel`] and [`OrientationKernel`] (see `params`), and [`dispatch`] is the one place
+//! that maps them to these types.
 //!
 //! The pair loop works on centres scaled by `1/σ` (so the spatial kernels take `ρ = r²/σ²`) and
 //! on unit normals `n = N/a` with areas `a`: the pair weight is `a_f a_g ζ(u)`, `u = n_f·n_g`,

@@ -10,8 +10,9 @@
 use autodiff::Scalar;
 use num_traits::Float;
 
+use super::VarifoldParams;
 use super::clusters::Clusters;
-use super::{Discretization, VarifoldParams};
+use crate::energy::Discretization;
 
 /// Squared area below which `reference` mode clamps (areas below 1e-3).
 const REFERENCE_MIN_AREA2: f64 = 1e-6;

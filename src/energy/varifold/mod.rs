@@ -16,7 +16,7 @@
 //! products, on dual numbers. [`varifold`] is the plain convenience on two meshes.
 //!
 //! Zero-area faces are allowed: they contribute nothing (their `1/a` and area slope are taken
-//! as 0). In [`Discretization::Reference`] areas are clamped below at `10⁻³` as in the
+//! as 0). In [`Discretization::Reference`](crate::energy::Discretization::Reference) areas are clamped below at `10⁻³` as in the
 //! published code (`a = √max(|N|², 10⁻⁶)`, `n = N/a`), for the source and the target alike.
 
 #[cfg(target_arch = "x86_64")]
@@ -27,118 +27,20 @@ mod lanes;
 mod layout;
 mod op;
 mod pairs;
+mod params;
 mod symmetric;
 
 use std::sync::Arc;
 
 use autodiff::{Scalar, Tape, Var};
 
-pub use crate::energy::h2::Discretization;
 use crate::error::Error;
 use crate::mesh::Mesh;
 use crate::mesh::geometry::FaceIndex;
 
 use layout::{Frame, Prepared, prepare};
 use op::{Terms, VarifoldOp};
-
-/// The spatial kernel `k(x, y)` of a varifold.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
-pub enum SpatialKernel {
-    /// `exp(−|x−y|²/σ²)`.
-    #[default]
-    Gaussian,
-    /// `1 / (1 + |x−y|²/σ²)`.
-    Cauchy,
-}
-
-/// The orientation kernel `ζ(u)` of a varifold, `u = n_f·n_g` the cosine of the angle between
-/// unit normals; `σ_n > 0` is dimensionless.
-#[derive(Clone, Copy, Debug, PartialEq, Default)]
-pub enum OrientationKernel {
-    /// Current: `ζ(u) = u` (orientation-sensitive, linear; `a_f a_g ζ = N_f·N_g`).
-    Current,
-    /// `ζ(u) = |u|`.
-    Absolute,
-    /// Unoriented (Binet): `ζ(u) = u²`, the usual choice for body scans (default): it ignores
-    /// orientation flips and is smooth.
-    #[default]
-    Unoriented,
-    /// Oriented Gaussian: `ζ(u) = exp(2(u − 1)/σ_n²)`.
-    Oriented { sigma_n: f64 },
-    /// Unoriented Gaussian: `ζ(u) = exp(2(u² − 1)/σ_n²)`.
-    UnorientedGaussian { sigma_n: f64 },
-    /// `ζ = 1`: the areas at the centres, normals ignored.
-    Constant,
-}
-
-/// The arithmetic of the pair loop on plain floats (dual numbers always run in their own type).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
-pub enum Precision {
-    /// `f64` throughout (default).
-    #[default]
-    F64,
-    /// Pairs in `f32` (centres taken relative to the source's mean centre first), sums over each
-    /// block of target faces in `f32`, added across blocks in `f64`: about twice the speed,
-    /// relative error about 1e-5 on values and gradients.
-    F32,
-}
-
-/// Parameters of a varifold distance.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct VarifoldParams {
-    /// Spatial scale σ (length, in the mesh's unit), finite and > 0.
-    pub sigma: f64,
-    pub spatial: SpatialKernel,
-    pub orientation: OrientationKernel,
-    pub discretization: Discretization,
-    pub precision: Precision,
-    /// Certified truncation τ ∈ [0, 1): face blocks whose spatial kernel bound `k(d_min²)`
-    /// (`d_min` the distance between their bounding boxes) is ≤ τ are skipped, so each inner
-    /// product loses at most `τ · Σ_f a_f · Σ_g a_g` (see `truncation`). 0 (default) is exact.
-    pub truncation: f64,
-}
-
-impl VarifoldParams {
-    /// Gaussian spatial kernel of scale `sigma`, unoriented (Binet) orientation kernel,
-    /// standard discretisation.
-    pub fn new(sigma: f64) -> Self {
-        VarifoldParams {
-            sigma,
-            spatial: SpatialKernel::default(),
-            orientation: OrientationKernel::default(),
-            discretization: Discretization::default(),
-            precision: Precision::default(),
-            truncation: 0.0,
-        }
-    }
-
-    /// σ finite and > 0, σ_n finite and > 0 for the kernels that use it, truncation in [0, 1).
-    pub fn validate(&self) -> Result<(), Error> {
-        positive("sigma", self.sigma)?;
-        if !(self.truncation >= 0.0 && self.truncation < 1.0) {
-            return Err(Error::BadParameter {
-                name: "truncation".to_string(),
-                message: format!("{} is not in [0, 1)", self.truncation),
-            });
-        }
-        match self.orientation {
-            OrientationKernel::Oriented { sigma_n }
-            | OrientationKernel::UnorientedGaussian { sigma_n } => positive("sigma_n", sigma_n),
-            _ => Ok(()),
-        }
-    }
-}
-
-fn positive(name: &str, value: f64) -> Result<(), Error> {
-    if value.is_finite() && value > 0.0 {
-        Ok(())
-    } else {
-        Err(Error::BadParameter {
-            name: name.to_string(),
-            message: format!("{value} is not a finite number > 0"),
-        })
-    }
-}
+pub use params::{OrientationKernel, OrientationKind, Precision, SpatialKernel, VarifoldParams};
 
 /// What the fused op needs of the target: its faces in both precisions (centres relative to
 /// `origin`, the mean face centre), `⟨T,T⟩` and the parameters.
