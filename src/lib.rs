@@ -10,6 +10,7 @@ pub mod mesh;
 pub mod objective;
 pub mod problem;
 pub mod render;
+pub mod retrieval;
 
 pub use error::{Defect, Error};
 

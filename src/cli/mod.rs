@@ -11,6 +11,7 @@ mod inputs;
 mod matching;
 mod mean;
 mod resume;
+mod retrieve;
 mod run_output;
 mod shoot;
 mod varifold;
@@ -57,6 +58,8 @@ enum Command {
     Config(config::Args),
     /// Self-benchmark: FMA peak, varifold pairs/s, truncation, H2 derivative cost ratios.
     Bench(bench::Args),
+    /// Shape, pose or motion retrieval over a CSV manifest: distances and NN/FT/ST scores.
+    Retrieve(retrieve::Args),
 }
 
 /// The result of a subcommand: nothing, or a message for stderr.
@@ -98,6 +101,7 @@ pub fn main() -> ExitCode {
         Command::Demo(args) => demo::run(args, output),
         Command::Config(args) => config::run(args, output),
         Command::Bench(args) => bench::run(args, output),
+        Command::Retrieve(args) => retrieve::run(args, output),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

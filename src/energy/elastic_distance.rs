@@ -144,8 +144,10 @@ impl ElasticDistance {
     }
 
     /// The distance of two shapes registered to the template (symmetric in `x`, `y`; zero for
-    /// `x = y`; invariant under rigid motions of either shape). Degenerate faces of `x` or `y`
-    /// are errors.
+    /// `x = y`). With `c = 0` it only sees the metrics, so it is invariant under rigid motions of
+    /// either shape; the normal term (`c > 0`) sees orientations, and only the distance after
+    /// Procrustes alignment (`retrieval::elastic`) is rigid-invariant. Degenerate faces of `x`
+    /// or `y` are errors.
     pub fn distance2(&self, x: &Mesh, y: &Mesh) -> Result<ElasticTerms, Error> {
         for shape in [x, y] {
             shape.validate()?;

@@ -29,6 +29,8 @@ mod problem_geodesic;
 mod problem_mean_matching;
 mod render_png;
 mod render_svg;
+mod retrieval;
+mod retrieval_cli;
 mod srnf_distance;
 mod varifold_cli;
 mod varifold_derivatives;
