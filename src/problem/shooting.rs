@@ -406,7 +406,8 @@ impl<'m> SparseNewtonStep<'m> {
                 }
             }
         }
-        let pattern = GeneralPattern::new(3 * n, &entries).map_err(Error::sparse("shooting Jacobian"))?;
+        let pattern =
+            GeneralPattern::new(3 * n, &entries).map_err(Error::sparse("shooting Jacobian"))?;
         Ok(SparseNewtonStep {
             metric,
             pairs,

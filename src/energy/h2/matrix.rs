@@ -95,7 +95,8 @@ impl MetricPattern {
                 star_products(star, |row, col| entries.push((row, col)));
             }
         }
-        let symmetric = SymmetricPattern::new(3 * n, &entries).map_err(Error::sparse("H2 metric matrix"))?;
+        let symmetric =
+            SymmetricPattern::new(3 * n, &entries).map_err(Error::sparse("H2 metric matrix"))?;
         Ok(MetricPattern {
             n_vertices: n,
             corners,
@@ -136,7 +137,9 @@ impl MetricPattern {
     /// Cholesky factorisation of the symmetric matrix with these values (a Levenberg shift is
     /// added when it is singular, see [`SymmetricPattern::factor`]).
     pub fn factor(&self, values: &[f64]) -> Result<CholeskyFactor, Error> {
-        self.symmetric.factor(values).map_err(Error::sparse("H2 metric matrix"))
+        self.symmetric
+            .factor(values)
+            .map_err(Error::sparse("H2 metric matrix"))
     }
 }
 
