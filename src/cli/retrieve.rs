@@ -9,7 +9,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use clap::ValueEnum;
-use elastica::energy::varifold::{OrientationKernel, Precision, VarifoldParams};
+use elastica::energy::varifold::{OrientationKernel, OrientationKind, Precision, VarifoldParams};
 use elastica::error::Error;
 use elastica::retrieval::gram_hankel::{self, GramDistance, SweepPoint};
 use elastica::retrieval::manifest::Manifest;
@@ -35,37 +35,51 @@ const VARIFOLD_SIGMA: f64 = 0.1;
 const SWEEP_SIGMAS: [f64; 4] = [0.05, 0.1, 0.2, 0.4];
 const SWEEP_RANKS: [usize; 7] = [2, 4, 6, 8, 10, 12, 15];
 
-/// Method names.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+/// The `--method` values: the chapter 6 and 5 methods by name, and the chapter 4
+/// [`Descriptor`]s by theirs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum MethodName {
     Elastic,
     Srnf,
     Varifold,
     GramHankel,
-    Areas,
-    Breadths,
-    AreasBreadths,
-    AreaSpectrum,
-    BreadthSpectrum,
-    ShapeInvariant,
-    QBreadth,
-    QShape,
+    Convex(Descriptor),
 }
 
-/// Orientation kernels of `varifold` (all) and `gram-hankel` (current, absolute, oriented).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-enum Kernel {
-    Current,
-    Absolute,
-    Unoriented,
-    Oriented,
+impl MethodName {
+    /// The `--method` spelling.
+    fn name(self) -> String {
+        match self {
+            MethodName::Elastic => "elastic".into(),
+            MethodName::Srnf => "srnf".into(),
+            MethodName::Varifold => "varifold".into(),
+            MethodName::GramHankel => "gram-hankel".into(),
+            MethodName::Convex(d) => d
+                .to_possible_value()
+                .map(|v| v.get_name().to_owned())
+                .unwrap_or_default(),
+        }
+    }
 }
 
-/// `gram-hankel` distances.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-enum Distance {
-    Frobenius,
-    Lerm,
+/// Parses a `--method` value.
+fn method_name(s: &str) -> Result<MethodName, String> {
+    Ok(match s {
+        "elastic" => MethodName::Elastic,
+        "srnf" => MethodName::Srnf,
+        "varifold" => MethodName::Varifold,
+        "gram-hankel" => MethodName::GramHankel,
+        _ => MethodName::Convex(Descriptor::from_str(s, false).map_err(|_| {
+            let descriptors: Vec<String> = Descriptor::value_variants()
+                .iter()
+                .filter_map(|d| Some(d.to_possible_value()?.get_name().to_string()))
+                .collect();
+            format!(
+                "unknown method {s:?} (expected elastic, srnf, varifold, gram-hankel, {})",
+                descriptors.join(", ")
+            )
+        })?),
+    })
 }
 
 #[derive(clap::Args)]
@@ -79,7 +93,7 @@ pub(crate) struct Args {
     /// Retrieval method: elastic, srnf, varifold (ch. 6); gram-hankel (ch. 5); areas, breadths,
     /// areas-breadths, area-spectrum, breadth-spectrum, shape-invariant, q-breadth, q-shape
     /// (ch. 4).
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = method_name)]
     method: MethodName,
     /// elastic: weights a,λ,c in the thesis' convention (λ = ours + 1/2).
     #[arg(long, default_value = "1,1e-4,0")]
@@ -89,7 +103,7 @@ pub(crate) struct Args {
     sigma: Option<f64>,
     /// varifold (default unoriented), gram-hankel (default oriented): orientation kernel.
     #[arg(long, value_enum)]
-    kernel: Option<Kernel>,
+    kernel: Option<OrientationKind>,
     /// σ_o of the oriented kernel.
     #[arg(long, default_value_t = 0.5)]
     sigma_o: f64,
@@ -101,8 +115,8 @@ pub(crate) struct Args {
     #[arg(long, default_value_t = GRAM_RANK)]
     rank: usize,
     /// gram-hankel: Frobenius or log-Euclidean distance of the Gram–Hankel matrices.
-    #[arg(long, value_enum, default_value_t = Distance::Frobenius)]
-    distance: Distance,
+    #[arg(long, value_enum, default_value_t = GramDistance::Frobenius)]
+    distance: GramDistance,
     /// gram-hankel ablation: no centroid normalisation.
     #[arg(long)]
     no_centroid: bool,
@@ -147,7 +161,11 @@ fn bad(name: &str, message: impl Into<String>) -> Error {
 }
 
 impl Args {
-    fn orientation(&self, default: Kernel, allowed: &[Kernel]) -> Result<OrientationKernel, Error> {
+    fn orientation(
+        &self,
+        default: OrientationKind,
+        allowed: &[OrientationKind],
+    ) -> Result<OrientationKernel, Error> {
         let kernel = self.kernel.unwrap_or(default);
         if !allowed.contains(&kernel) {
             return Err(bad(
@@ -155,14 +173,7 @@ impl Args {
                 format!("{kernel:?} is not available for this method"),
             ));
         }
-        Ok(match kernel {
-            Kernel::Current => OrientationKernel::Current,
-            Kernel::Absolute => OrientationKernel::Absolute,
-            Kernel::Unoriented => OrientationKernel::Unoriented,
-            Kernel::Oriented => OrientationKernel::Oriented {
-                sigma_n: self.sigma_o,
-            },
-        })
+        Ok(kernel.with_sigma_n(self.sigma_o))
     }
 
     fn weights(&self) -> Result<ThesisWeights, Error> {
@@ -191,8 +202,12 @@ impl Args {
         Ok(GramHankelParams {
             varifold: VarifoldParams {
                 orientation: self.orientation(
-                    Kernel::Oriented,
-                    &[Kernel::Current, Kernel::Absolute, Kernel::Oriented],
+                    OrientationKind::Oriented,
+                    &[
+                        OrientationKind::Current,
+                        OrientationKind::Absolute,
+                        OrientationKind::Oriented,
+                    ],
                 )?,
                 precision: Precision::F32,
                 truncation: self.truncation,
@@ -200,10 +215,7 @@ impl Args {
             },
             centre: !self.no_centroid,
             normalise: !self.no_normalisation,
-            distance: match self.distance {
-                Distance::Frobenius => GramDistance::Frobenius,
-                Distance::Lerm => GramDistance::Lerm,
-            },
+            distance: self.distance,
             ..base
         })
     }
@@ -223,12 +235,12 @@ impl Args {
             MethodName::Srnf => Method::Srnf,
             MethodName::Varifold => {
                 let orientation = self.orientation(
-                    Kernel::Unoriented,
+                    OrientationKind::Unoriented,
                     &[
-                        Kernel::Current,
-                        Kernel::Absolute,
-                        Kernel::Unoriented,
-                        Kernel::Oriented,
+                        OrientationKind::Current,
+                        OrientationKind::Absolute,
+                        OrientationKind::Unoriented,
+                        OrientationKind::Oriented,
                     ],
                 )?;
                 let params = VarifoldParams {
@@ -252,17 +264,7 @@ impl Args {
                 p.insert("normalisation", json!(g.normalise));
                 Method::GramHankel(g)
             }
-            name => {
-                let descriptor = match name {
-                    MethodName::Areas => Descriptor::Areas,
-                    MethodName::Breadths => Descriptor::Breadths,
-                    MethodName::AreasBreadths => Descriptor::AreasBreadths,
-                    MethodName::AreaSpectrum => Descriptor::AreaSpectrum,
-                    MethodName::BreadthSpectrum => Descriptor::BreadthSpectrum,
-                    MethodName::ShapeInvariant => Descriptor::ShapeInvariant,
-                    MethodName::QBreadth => Descriptor::QBreadth,
-                    _ => Descriptor::QShape,
-                };
+            MethodName::Convex(descriptor) => {
                 p.insert("window", json!(self.window));
                 Method::Convex(ConvexParams {
                     descriptor,
@@ -305,11 +307,7 @@ pub(crate) fn run(args: &Args, output: Output) -> CommandResult {
     }
     let (method, parameters) = args.method()?;
     let items = manifest.load()?;
-    let name = args
-        .method
-        .to_possible_value()
-        .map(|v| v.get_name().to_owned())
-        .unwrap_or_default();
+    let name = args.method.name();
 
     let start = Instant::now();
     let bar = progress_bar(&name, work_units(items.len()));

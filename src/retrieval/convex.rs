@@ -39,8 +39,8 @@ pub const QUANTILE: f64 = 0.75;
 /// Largest `|x|` fed to `φ(x) = −sgn(x)/ln|x|`.
 const MAX_RATIO: f64 = 1.0 - 1e-12;
 
-/// The chapter 4 descriptors.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+/// The chapter 4 descriptors (their serde and clap names are the `--method` names).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum Descriptor {
     Areas,

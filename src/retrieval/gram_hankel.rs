@@ -33,7 +33,7 @@ use crate::retrieval::{DistanceMatrix, Item, pairwise, per_item};
 pub const LERM_EPSILON: f64 = 1e-6;
 
 /// How two Gram–Hankel matrices are compared.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum GramDistance {
     /// `‖G − G′‖_F`.
