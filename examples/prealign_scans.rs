@@ -1,18 +1,24 @@
 //! Pre-alignment of the shared Anny scans: for every `scans/scan_NN.ply` of
 //! `../shared/data/anny` (seen from the repository root), aligns its source grid mesh
-//! (`meta.json`'s `source_grid_file`) to the scan with [`prealign`] and compares the found
-//! motion with the recorded one (`x_scan = R x_source + t`, identity when none is recorded):
-//! the rotation error (degrees), the translation error and the largest vertex displacement
-//! between the two motions (millimetres), the distances before and after, and the wall time.
+//! (`meta.json`'s `source_grid_file`) to the scan with [`prealign_candidates`] and compares
+//! every candidate found with the recorded motion (`x_scan = R x_source + t`, identity when none
+//! is recorded): the rotation error (degrees), the translation error and the largest vertex
+//! displacement between the two motions (millimetres), the distances before and after, and the
+//! wall time of the search.
 //!
-//! `cargo run --release --example prealign_scans [similarity]`
+//! `cargo run --release --example prealign_scans [similarity] [candidates=N] [SOURCE:NN ...]`
+//!
+//! `candidates=N` asks for up to N candidates (default 3). `SOURCE:NN` pairs (e.g.
+//! `s03_p01:03`) align `grid/SOURCE.ply` to `scans/scan_NN.ply` instead, a body in another pose
+//! than the scan's: the grid poses of a subject share one frame, so the recorded rotation is
+//! still the truth for the rotation (the translation differs with the pose).
 
 use std::path::Path;
 
 use elastica::mesh::align::RigidMotion;
 use elastica::mesh::read_mesh;
 use elastica::mesh::vec3;
-use elastica::problem::prealign::{PrealignOptions, prealign};
+use elastica::problem::prealign::{PrealignOptions, prealign_candidates, rotation_angle_between};
 use serde_json::Value;
 
 fn main() {
@@ -21,51 +27,73 @@ fn main() {
         eprintln!("no Anny data at {}", root.display());
         return;
     };
-    let similarity = std::env::args().nth(1).as_deref() == Some("similarity");
+    let mut options = PrealignOptions::default();
+    let mut pairs = Vec::new();
+    for arg in std::env::args().skip(1) {
+        if arg == "similarity" {
+            options.similarity = true;
+        } else if let Some(n) = arg.strip_prefix("candidates=") {
+            options.candidates = n.parse().expect("candidates=N takes a count");
+        } else {
+            let (source, scan) = arg.split_once(':').expect("a pair is SOURCE:NN");
+            pairs.push((
+                format!("grid/{source}.ply"),
+                format!("scans/scan_{scan}.ply"),
+            ));
+        }
+    }
     let meta: Value = serde_json::from_str(&text).expect("meta.json is JSON");
     let files = meta["files"].as_object().expect("meta.json has files");
-    let options = PrealignOptions {
-        similarity,
-        ..PrealignOptions::default()
-    };
+    if pairs.is_empty() {
+        pairs = files
+            .iter()
+            .filter(|(k, _)| k.starts_with("scans/"))
+            .map(|(k, entry)| {
+                let source = entry["source_grid_file"]
+                    .as_str()
+                    .expect("source_grid_file");
+                (source.to_string(), k.clone())
+            })
+            .collect();
+    }
     println!(
-        "scan     source        moved  starts  rot_err_deg  t_err_mm  max_disp_mm  scale     D_before    D_after  seconds"
+        "scan     source        moved  starts  rank  rot_err_deg  t_err_mm  max_disp_mm  scale     D_before    D_after  seconds"
     );
-    for (name, entry) in files.iter().filter(|(k, _)| k.starts_with("scans/")) {
-        let source_name = entry["source_grid_file"]
-            .as_str()
-            .expect("source_grid_file");
+    for (source_name, name) in &pairs {
+        let entry = &files[name.as_str()];
         let source = read_mesh(root.join(source_name)).expect("source reads");
         let scan = read_mesh(root.join(name)).expect("scan reads");
         let truth = recorded_motion(&entry["rigid_motion"]);
-        let found = prealign(&source, &scan, &options).expect("prealign succeeds");
-        let relative = mul_transpose(&found.motion.rotation, &truth.rotation);
-        let trace = relative[0][0] + relative[1][1] + relative[2][2];
-        let angle = ((trace - 1.0) / 2.0).clamp(-1.0, 1.0).acos().to_degrees();
-        let t_err = vec3::distance(found.motion.translation, truth.translation);
-        let max_disp = source
-            .vertices
-            .iter()
-            .map(|&x| vec3::distance(found.apply(x), truth.apply(x)))
-            .fold(0.0, f64::max);
-        println!(
-            "{:<8} {:<13} {:<6} {:>6}  {:>11.4}  {:>8.3}  {:>11.3}  {:.4}  {:>10.4e} {:>10.4e}  {:>6.2}",
-            name.trim_start_matches("scans/").trim_end_matches(".ply"),
-            source_name.trim_start_matches("grid/"),
-            if entry["rigid_motion"].is_null() {
-                "no"
-            } else {
-                "yes"
-            },
-            found.starts,
-            angle,
-            1e3 * t_err,
-            1e3 * max_disp,
-            found.scale,
-            found.distance_before,
-            found.distance_after,
-            found.seconds
-        );
+        let found = prealign_candidates(&source, &scan, &options).expect("prealign succeeds");
+        for (rank, pose) in found.iter().enumerate() {
+            let angle = rotation_angle_between(&pose.motion.rotation, &truth.rotation);
+            let t_err = vec3::distance(pose.motion.translation, truth.translation);
+            let max_disp = source
+                .vertices
+                .iter()
+                .map(|&x| vec3::distance(pose.apply(x), truth.apply(x)))
+                .fold(0.0, f64::max);
+            println!(
+                "{:<8} {:<13} {:<6} {:>6}  {rank:>4}  {:>11.4}  {:>8.3}  {:>11.3}  {:.4}  {:>10.4e} {:>10.4e}  {:>6.2}",
+                name.trim_start_matches("scans/").trim_end_matches(".ply"),
+                source_name
+                    .trim_start_matches("grid/")
+                    .trim_end_matches(".ply"),
+                if entry["rigid_motion"].is_null() {
+                    "no"
+                } else {
+                    "yes"
+                },
+                pose.starts,
+                angle.to_degrees(),
+                1e3 * t_err,
+                1e3 * max_disp,
+                pose.scale,
+                pose.distance_before,
+                pose.distance_after,
+                pose.seconds
+            );
+        }
     }
 }
 
@@ -84,9 +112,4 @@ fn recorded_motion(value: &Value) -> RigidMotion {
         }),
         translation: std::array::from_fn(|i| number(&t[i])),
     }
-}
-
-/// `A Bᵀ` of row-major 3 × 3 matrices.
-fn mul_transpose(a: &[[f64; 3]; 3], b: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
-    std::array::from_fn(|i| std::array::from_fn(|j| (0..3).map(|k| a[i][k] * b[j][k]).sum()))
 }

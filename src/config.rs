@@ -11,6 +11,7 @@
 //! [matching]                    # unregistered matching: pre-alignment, (sigma, lambda) schedule, frames, solver
 //! [shooting]                    # geodesic shooting: steps, duration, Gauss-Newton settings
 //! [mean]                        # Karcher mean: frames, (sigma, lambda) schedule, solver
+//! [encode]                      # scan registration in a model: latent (sigma, lambda) schedule, refinement
 //! [output]                      # pictures and checkpoints of a run
 //! ```
 //!
@@ -25,6 +26,7 @@ use crate::energy::Discretization;
 use crate::energy::h2::{H2Coefficients, H2Metric};
 use crate::energy::varifold::{OrientationKind, Precision, SpatialKernel, VarifoldParams};
 use crate::error::Error;
+use crate::model::encode::EncodeConfig;
 use crate::problem::geodesic::GeodesicConfig;
 use crate::problem::matching::MatchingConfig;
 use crate::problem::mean::MeanConfig;
@@ -67,6 +69,7 @@ pub struct Config {
     pub matching: MatchingConfig,
     pub shooting: ShootingConfig,
     pub mean: MeanConfig,
+    pub encode: EncodeConfig,
     pub output: OutputConfig,
 }
 
@@ -80,6 +83,7 @@ impl Default for Config {
             matching: MatchingConfig::default(),
             shooting: ShootingConfig::default(),
             mean: MeanConfig::default(),
+            encode: EncodeConfig::default(),
             output: OutputConfig::default(),
         }
     }
@@ -257,6 +261,9 @@ impl Config {
             .validate()
             .map_err(|e| in_section("shooting", e))?;
         self.mean.validate().map_err(|e| in_section("mean", e))?;
+        self.encode
+            .validate()
+            .map_err(|e| in_section("encode", e))?;
         self.validate_output()
     }
 
@@ -289,18 +296,28 @@ impl Config {
         }
     }
 
-    /// Sets the solver of every optimisation (geodesic, matching, mean).
+    /// The settings of [`crate::model::encode::encode`]: `[encode]` with the varifold of
+    /// `[varifold]` and `discretization` (σ is set per stage).
+    pub fn encode(&self) -> EncodeConfig {
+        EncodeConfig {
+            varifold: Some(self.varifold_params(1.0)),
+            ..self.encode.clone()
+        }
+    }
+
+    /// Sets the solver of every optimisation (geodesic, matching, mean, encode).
     pub fn set_solver(&mut self, name: &str) {
         for solver in self.solvers_mut() {
             solver.name = name.to_string();
         }
     }
 
-    fn solvers_mut(&mut self) -> [&mut SolverConfig; 3] {
+    fn solvers_mut(&mut self) -> [&mut SolverConfig; 4] {
         [
             &mut self.geodesic.solver,
             &mut self.matching.solver,
             &mut self.mean.solver,
+            &mut self.encode.solver,
         ]
     }
 

@@ -224,9 +224,15 @@ pub enum Error {
         #[source]
         source: serde_json::Error,
     },
+    /// A NumPy `.npy` file that is not a readable array of the expected shape and dtype.
+    #[error("{}: {message}", .path.display())]
+    Npy { path: PathBuf, message: String },
     /// Frames or series that cannot be drawn into the picture at `path`.
     #[error("{}: cannot draw: {problem}", .path.display())]
     Draw { path: PathBuf, problem: DrawProblem },
+    /// A model folder file (or a model's input) that is missing, unreadable or inconsistent.
+    #[error("{}: {message}", .path.display())]
+    Model { path: PathBuf, message: String },
 }
 
 impl Error {

@@ -1,12 +1,13 @@
 //! Elastic shape analysis of triangulated surfaces: H2 Sobolev metrics, varifolds, geodesics.
 
-pub mod basis;
 pub mod bench;
 pub mod config;
 pub mod energy;
 pub mod error;
 pub mod eval;
 pub mod mesh;
+pub mod model;
+pub mod npy;
 pub mod objective;
 pub mod problem;
 pub mod render;

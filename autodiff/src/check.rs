@@ -160,7 +160,7 @@ pub fn check<F: Function + ?Sized>(f: &F, x: &[f64], opts: &CheckOptions) -> Che
 /// Defines a [`Function`] from a closure-like body, generic over the scalar:
 /// `function!(n, |x| (x * x).sum())` is `x ↦ Σ x²` on `Rⁿ`. Data the body
 /// uses is captured by name with its type:
-/// `function!(n; w: Arc<[f64]> = w.clone(); |x| x.weighted_sum(w.clone()))`
+/// `function!(n; a: Arc<DenseMatrix> = a.clone(); |x| x.dense_matmul(a).sum())`
 /// (inside the body each capture is a reference).
 #[macro_export]
 macro_rules! function {

@@ -6,7 +6,8 @@
 //! * Generic scalars ([`Scalar`]): `f64` by default, `f32`, and [`Dual`]
 //!   numbers — running the same tape on duals gives Hessian-vector products
 //!   (forward-over-reverse), see [`hvp`].
-//! * User-defined fused ops with their own backward: [`CustomOp`].
+//! * User-defined fused ops with their own backward: [`CustomOp`], the same
+//!   interface the built-in ops implement.
 //! * A public gradient checker: [`check`].
 //!
 //! Shape mismatches are programming errors: ops panic with a message naming
@@ -15,11 +16,9 @@
 //! ## Ops at a glance
 //! | group | methods on [`Var`] |
 //! | --- | --- |
-//! | elementwise | `+ − × ÷` with 2-D broadcasting (`1×1` or `rows×1` against `rows×k`), `-x`, `x * c`, `x + c`, `scale`, `add_scalar`, `exp ln sqrt abs powi square recip clamp_min sin cos acos tanh` |
-//! | reductions | `sum` (→1×1), `weighted_sum` (constant weights), `row_sum` (→rows×1), `dot` |
-//! | structure | `gather_rows`, `scatter_add_rows`, `slice`, `rows`, `cols`, `reshape`, [`concat_rows`], [`concat_cols`] |
-//! | constant matrices | `dense_matmul` ([`DenseMatrix`]), `sparse_matmul` ([`CsrMatrix`]) |
-//! | per-row algebra | `row_dot`, `cross`, `row_norm`, `mat_mul`, `mat_tmul`, `batched_matmul`, `mat_transpose`, `det2`, `inv2`, `trace` |
+//! | elementwise | `+ − × ÷` with 2-D broadcasting (`1×1` or `rows×1` against `rows×k`), `-x`, `x * c`, `x + c`, `scale`, `add_scalar`, `exp ln sqrt abs powi square recip clamp_min sin cos acos` |
+//! | linear maps | `sum` (→1×1), `dot`, `gather_rows`, `scatter_add_rows`, `slice`, `rows`, `cols`, `reshape`, [`concat_rows`], [`concat_cols`], `dense_matmul` ([`DenseMatrix`]) |
+//! | per-row algebra | `row_dot`, `cross`, `row_norm`, `mat_mul`, `mat_tmul`, `mat_transpose`, `det2`, `inv2`, `trace` |
 //!
 //! Small matrices are stored **column-major within a row**: the one-form
 //! `α = [e1 e2]` of a face is `concat_cols(&[e1, e2])` (width 6) and its metric
@@ -43,8 +42,7 @@ mod tape;
 pub use custom::{CustomOp, View};
 pub use dual::Dual;
 pub use function::{Function, gradient, hvp, value};
-pub use ops::batched::MatDims;
-pub use ops::index::{concat_cols, concat_rows};
-pub use ops::{CsrMatrix, DenseMatrix};
+pub use ops::DenseMatrix;
+pub use ops::linear::{concat_cols, concat_rows};
 pub use scalar::Scalar;
 pub use tape::{NonFinite, Tape, Var};

@@ -21,20 +21,41 @@ where
     if width == 0 || out.is_empty() {
         return;
     }
-    let rows = out.len() / width;
-    if rows <= ROWS_PER_TASK {
-        for (r, row) in out.chunks_exact_mut(width).enumerate() {
-            f(r, row);
+    let task = |(c, chunk): (usize, &mut [T])| {
+        for (k, row) in chunk.chunks_exact_mut(width).enumerate() {
+            f(c * ROWS_PER_TASK + k, row);
         }
+    };
+    let chunk = width * ROWS_PER_TASK;
+    if out.len() <= chunk {
+        task((0, out));
+    } else {
+        out.par_chunks_mut(chunk).enumerate().for_each(task);
+    }
+}
+
+/// As [`for_rows`] over two arrays of the same shape: `f(row, a_row, b_row)`.
+pub(crate) fn for_rows2<T, F>(a: &mut [T], b: &mut [T], width: usize, f: F)
+where
+    T: Send,
+    F: Fn(usize, &mut [T], &mut [T]) + Sync + Send,
+{
+    if width == 0 || a.is_empty() {
         return;
     }
-    out.par_chunks_mut(width * ROWS_PER_TASK)
-        .enumerate()
-        .for_each(|(c, chunk)| {
-            for (k, row) in chunk.chunks_exact_mut(width).enumerate() {
-                f(c * ROWS_PER_TASK + k, row);
-            }
-        });
+    let task = |(c, (a, b)): (usize, (&mut [T], &mut [T]))| {
+        let rows = a.chunks_exact_mut(width).zip(b.chunks_exact_mut(width));
+        for (k, (ra, rb)) in rows.enumerate() {
+            f(c * ROWS_PER_TASK + k, ra, rb);
+        }
+    };
+    let chunk = width * ROWS_PER_TASK;
+    if a.len() <= chunk {
+        task((0, (a, b)));
+    } else {
+        let pairs = a.par_chunks_mut(chunk).zip(b.par_chunks_mut(chunk));
+        pairs.enumerate().for_each(task);
+    }
 }
 
 /// `Σ_{i<n} f(i)` summed in fixed blocks, combined in order.

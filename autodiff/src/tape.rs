@@ -1,13 +1,15 @@
 //! The tape: a list of array-valued nodes evaluated eagerly, differentiated in
 //! reverse. Buffers are recycled across [`Tape::clear`], so a tape reused for
-//! repeated evaluations of one energy stops allocating after the first one.
+//! repeated evaluations of one energy stops allocating its arrays after the
+//! first one.
 
 use std::cell::{Ref, RefCell};
 use std::collections::HashMap;
 use std::fmt;
+use std::ops::Range;
 
-use crate::Scalar;
 use crate::ops::Op;
+use crate::{Scalar, View};
 
 /// A handle to a node of a [`Tape`]: an array of `rows × cols` scalars, row-major.
 #[derive(Clone, Copy)]
@@ -23,18 +25,33 @@ impl<T: Scalar> fmt::Debug for Var<'_, T> {
     }
 }
 
-pub(crate) struct Node<T> {
-    pub rows: usize,
-    pub cols: usize,
-    pub value: Vec<T>,
-    /// Auxiliary data a custom op saved in its forward pass for its backward pass.
-    pub saved: Vec<T>,
-    pub op: Op<T>,
+struct Node<T> {
+    rows: usize,
+    cols: usize,
+    value: Vec<T>,
+    /// What the op's forward pass kept for its backward pass.
+    saved: Vec<T>,
+    op: Op<T>,
+    /// The node's inputs: a range of [`Inner::inputs`].
+    inputs: Range<usize>,
+    /// The node depends on an input variable.
+    needs_grad: bool,
 }
 
-impl<T> Node<T> {
-    pub fn shape(&self) -> (usize, usize) {
-        (self.rows, self.cols)
+impl<T: Scalar> Node<T> {
+    fn view(&self) -> View<'_, T> {
+        View {
+            data: &self.value,
+            rows: self.rows,
+            cols: self.cols,
+        }
+    }
+    fn name(&self) -> &'static str {
+        match self.op.rule() {
+            Some(rule) => rule.name(),
+            None if self.needs_grad => "input",
+            None => "constant",
+        }
     }
 }
 
@@ -64,12 +81,12 @@ impl fmt::Display for NonFinite {
     }
 }
 
-/// Buffers keyed by length, reused across evaluations.
+/// Buffers reused across evaluations: arrays keyed by length, and the
+/// buffers custom ops fill with saved data (of a length they decide).
 #[derive(Default)]
-pub(crate) struct Pool<T> {
+struct Pool<T> {
     free: HashMap<usize, Vec<Vec<T>>>,
-    /// Buffers of custom ops' saved data (length decided by the op).
-    saved: Vec<Vec<T>>,
+    spare: Vec<Vec<T>>,
 }
 
 impl<T: Scalar> Pool<T> {
@@ -80,55 +97,92 @@ impl<T: Scalar> Pool<T> {
             None => vec![T::zero(); len],
         }
     }
-    pub(crate) fn zeroed(&mut self, len: usize) -> Vec<T> {
+    fn zeroed(&mut self, len: usize) -> Vec<T> {
         let mut v = self.stale(len);
         v.fill(T::zero());
         v
     }
-    pub(crate) fn give(&mut self, v: Vec<T>) {
+    fn give(&mut self, v: Vec<T>) {
         if v.capacity() > 0 {
             self.free.entry(v.len()).or_default().push(v);
         }
     }
 }
 
-/// Adjoint buffers during a reverse pass, handed to each op's backward.
-pub(crate) struct Adjoints<'a, T> {
-    adj: &'a mut [Vec<T>],
-    needs: &'a [bool],
-    pool: &'a mut Pool<T>,
-}
-
-impl<T: Scalar> Adjoints<'_, T> {
-    /// The adjoint buffer of node `id`, or `None` when it needs no gradient.
-    #[inline]
-    pub fn get(&mut self, id: usize) -> Option<&mut [T]> {
-        if self.needs[id] {
-            Some(&mut self.adj[id])
-        } else {
-            None
-        }
-    }
-    pub fn needs(&self, id: usize) -> bool {
-        self.needs[id]
-    }
-    /// A zeroed scratch buffer; return it with [`Adjoints::recycle`].
-    pub fn scratch(&mut self, len: usize) -> Vec<T> {
-        self.pool.zeroed(len)
-    }
-    pub fn recycle(&mut self, v: Vec<T>) {
-        self.pool.give(v);
-    }
-}
-
-pub(crate) struct Inner<T> {
-    pub nodes: Vec<Node<T>>,
-    /// `needs_grad[i]`: node i depends on an input variable.
-    pub needs_grad: Vec<bool>,
+#[derive(Default)]
+struct Inner<T> {
+    nodes: Vec<Node<T>>,
+    /// The input ids of all nodes, concatenated.
+    inputs: Vec<usize>,
+    /// Adjoints after the last reverse pass (empty for nodes without a gradient).
     adj: Vec<Vec<T>>,
     pool: Pool<T>,
     guard: bool,
     non_finite: Option<NonFinite>,
+}
+
+impl<T: Scalar> Inner<T> {
+    /// Appends `node`, checking its value when the guard is on.
+    fn push<'t>(&mut self, tape: &'t Tape<T>, node: Node<T>) -> Var<'t, T> {
+        let id = self.nodes.len();
+        if self.guard
+            && self.non_finite.is_none()
+            && let Some(e) = node.value.iter().position(|v| !v.all_finite())
+        {
+            self.non_finite = Some(NonFinite {
+                node: id,
+                op: node.name(),
+                element: e,
+                in_backward: false,
+            });
+        }
+        self.nodes.push(node);
+        Var { tape, id }
+    }
+
+    /// Adds node `i`'s contribution `gᵀ ∂node/∂input` to each input's adjoint.
+    /// Built-in ops accumulate straight into the adjoints; an input that
+    /// repeats, and every input of a custom op (whose backward may accumulate
+    /// in several steps), gets a zeroed buffer that is added afterwards.
+    fn backward_node(&mut self, i: usize) {
+        let Inner {
+            nodes,
+            inputs,
+            adj,
+            pool,
+            ..
+        } = self;
+        let node = &nodes[i];
+        let Some(rule) = node.op.rule() else { return };
+        let ids = &inputs[node.inputs.clone()];
+        let fused = matches!(node.op, Op::Custom(_));
+        let direct = |k: usize| !fused && !ids[..k].contains(&ids[k]);
+        let mut bufs: Vec<Option<Vec<T>>> = (0..ids.len())
+            .map(|k| {
+                let x = &nodes[ids[k]];
+                x.needs_grad.then(|| match direct(k) {
+                    true => std::mem::take(&mut adj[ids[k]]),
+                    false => pool.zeroed(x.value.len()),
+                })
+            })
+            .collect();
+        let g = std::mem::take(&mut adj[i]);
+        let views: Vec<View<'_, T>> = ids.iter().map(|&j| nodes[j].view()).collect();
+        let mut slots: Vec<Option<&mut [T]>> = bufs.iter_mut().map(|b| b.as_deref_mut()).collect();
+        rule.backward(&views, &node.value, &node.saved, &g, &mut slots);
+        drop(slots);
+        adj[i] = g;
+        for (k, buf) in bufs.into_iter().enumerate() {
+            match buf {
+                Some(b) if direct(k) => adj[ids[k]] = b,
+                Some(b) => {
+                    adj[ids[k]].iter_mut().zip(&b).for_each(|(x, &y)| *x += y);
+                    pool.give(b);
+                }
+                None => {}
+            }
+        }
+    }
 }
 
 /// A reverse-mode tape over scalars `T` (see [`Scalar`]).
@@ -154,17 +208,7 @@ impl<T: Scalar> Default for Tape<T> {
 impl<T: Scalar> Tape<T> {
     pub fn new() -> Self {
         Tape {
-            inner: RefCell::new(Inner {
-                nodes: Vec::new(),
-                needs_grad: Vec::new(),
-                adj: Vec::new(),
-                pool: Pool {
-                    free: HashMap::new(),
-                    saved: Vec::new(),
-                },
-                guard: false,
-                non_finite: None,
-            }),
+            inner: RefCell::default(),
         }
     }
 
@@ -174,14 +218,19 @@ impl<T: Scalar> Tape<T> {
         let inner = self.inner.get_mut();
         for node in inner.nodes.drain(..) {
             inner.pool.give(node.value);
-            if node.saved.capacity() > 0 {
-                inner.pool.saved.push(node.saved);
+            let mut saved = node.saved;
+            match node.op {
+                Op::Custom(_) => {
+                    saved.clear();
+                    inner.pool.spare.push(saved);
+                }
+                _ => inner.pool.give(saved),
             }
         }
         for a in inner.adj.drain(..) {
             inner.pool.give(a);
         }
-        inner.needs_grad.clear();
+        inner.inputs.clear();
         inner.non_finite = None;
     }
 
@@ -208,21 +257,20 @@ impl<T: Scalar> Tape<T> {
 
     /// An input variable (differentiated) of shape `rows × cols`, row-major data.
     pub fn var(&self, rows: usize, cols: usize, data: &[T]) -> Var<'_, T> {
-        self.leaf(rows, cols, data, Op::Input)
+        self.leaf("input", rows, cols, data.len(), |v| v.copy_from_slice(data))
     }
 
     /// A constant (not differentiated) of shape `rows × cols`, row-major data.
     pub fn constant(&self, rows: usize, cols: usize, data: &[T]) -> Var<'_, T> {
-        self.leaf(rows, cols, data, Op::Constant)
+        self.leaf("constant", rows, cols, data.len(), |v| {
+            v.copy_from_slice(data)
+        })
     }
 
     /// A constant from `f64` data (converted to `T`).
     pub fn constant_f64(&self, rows: usize, cols: usize, data: &[f64]) -> Var<'_, T> {
-        self.check_len("constant_f64", rows, cols, data.len());
-        self.push(rows, cols, Op::Constant, false, |_, out| {
-            for (o, &d) in out.iter_mut().zip(data) {
-                *o = T::cst(d);
-            }
+        self.leaf("constant_f64", rows, cols, data.len(), |v| {
+            v.iter_mut().zip(data).for_each(|(o, &d)| *o = T::cst(d))
         })
     }
 
@@ -231,78 +279,75 @@ impl<T: Scalar> Tape<T> {
         self.constant_f64(1, 1, &[x])
     }
 
-    fn check_len(&self, op: &str, rows: usize, cols: usize, len: usize) {
+    /// A leaf; `name` (`input` when differentiated) is for the length check.
+    fn leaf(
+        &self,
+        name: &str,
+        rows: usize,
+        cols: usize,
+        len: usize,
+        fill: impl FnOnce(&mut [T]),
+    ) -> Var<'_, T> {
         assert!(
             rows * cols == len,
-            "{op}: shape {rows}x{cols} needs {} values, got {len}",
+            "{name}: shape {rows}x{cols} needs {} values, got {len}",
             rows * cols
         );
-    }
-
-    fn leaf(&self, rows: usize, cols: usize, data: &[T], op: Op<T>) -> Var<'_, T> {
-        self.check_len(op.name(), rows, cols, data.len());
-        let grad = matches!(op, Op::Input);
-        self.push(rows, cols, op, grad, |_, out| out.copy_from_slice(data))
-    }
-
-    /// Appends a node whose value `fill` writes (it sees all earlier nodes).
-    /// The output buffer has stale contents: `fill` must write every element.
-    pub(crate) fn push<F>(
-        &self,
-        rows: usize,
-        cols: usize,
-        op: Op<T>,
-        needs_grad: bool,
-        fill: F,
-    ) -> Var<'_, T>
-    where
-        F: FnOnce(&[Node<T>], &mut [T]),
-    {
-        self.push_saved(rows, cols, op, needs_grad, |nodes, out, _| fill(nodes, out))
-    }
-
-    /// As [`Tape::push`], with a `saved` buffer the op may fill for its backward pass.
-    pub(crate) fn push_saved<F>(
-        &self,
-        rows: usize,
-        cols: usize,
-        op: Op<T>,
-        needs_grad: bool,
-        fill: F,
-    ) -> Var<'_, T>
-    where
-        F: FnOnce(&[Node<T>], &mut [T], &mut Vec<T>),
-    {
         let mut inner = self.inner.borrow_mut();
-        let mut value = inner.pool.stale(rows * cols);
-        let mut saved = inner.pool.saved.pop().unwrap_or_default();
-        saved.clear();
-        fill(&inner.nodes, &mut value, &mut saved);
-        let id = inner.nodes.len();
-        if inner.guard
-            && inner.non_finite.is_none()
-            && let Some(e) = value.iter().position(|v| !v.all_finite())
-        {
-            inner.non_finite = Some(NonFinite {
-                node: id,
-                op: op.name(),
-                element: e,
-                in_backward: false,
-            });
+        let mut value = inner.pool.stale(len);
+        fill(&mut value);
+        let at = inner.inputs.len();
+        let node = Node {
+            rows,
+            cols,
+            value,
+            saved: Vec::new(),
+            op: Op::Leaf,
+            inputs: at..at,
+            needs_grad: name == "input",
+        };
+        inner.push(self, node)
+    }
+
+    /// Appends the node `op(inputs)`, evaluated now.
+    pub(crate) fn record<'t>(&'t self, op: Op<T>, inputs: &[Var<'t, T>]) -> Var<'t, T> {
+        let rule = op.rule().expect("a recorded op has rules");
+        for v in inputs {
+            assert!(
+                std::ptr::eq(v.tape, self),
+                "{}: variables from different tapes",
+                rule.name()
+            );
         }
-        inner.nodes.push(Node {
+        let mut guard = self.inner.borrow_mut();
+        let inner = &mut *guard;
+        let shapes: Vec<(usize, usize)> = inputs
+            .iter()
+            .map(|v| inner.nodes[v.id].view().shape())
+            .collect();
+        let (rows, cols) = rule.output_shape(&shapes);
+        let needs_grad = inputs.iter().any(|v| inner.nodes[v.id].needs_grad);
+        let mut value = inner.pool.stale(rows * cols);
+        // An elementwise function keeps its derivative, one per element.
+        let mut saved = match &op {
+            Op::Unary(_) if needs_grad => inner.pool.stale(rows * cols),
+            Op::Custom(_) => inner.pool.spare.pop().unwrap_or_default(),
+            _ => Vec::new(),
+        };
+        let views: Vec<View<'_, T>> = inputs.iter().map(|v| inner.nodes[v.id].view()).collect();
+        rule.forward(&views, &mut value, &mut saved);
+        let at = inner.inputs.len();
+        inner.inputs.extend(inputs.iter().map(|v| v.id));
+        let node = Node {
             rows,
             cols,
             value,
             saved,
             op,
-        });
-        inner.needs_grad.push(needs_grad);
-        Var { tape: self, id }
-    }
-
-    pub(crate) fn inner(&self) -> Ref<'_, Inner<T>> {
-        self.inner.borrow()
+            inputs: at..inner.inputs.len(),
+            needs_grad,
+        };
+        inner.push(self, node)
     }
 
     /// Reverse pass from the `1 × 1` node `y` (seed 1).
@@ -324,53 +369,43 @@ impl<T: Scalar> Tape<T> {
         );
         let mut guard = self.inner.borrow_mut();
         let inner = &mut *guard;
-        let n = y.id + 1;
+        let len = inner.nodes[y.id].value.len();
         assert!(
-            seed.len() == inner.nodes[y.id].value.len(),
-            "backward_with: seed has {} values, output has {}",
-            seed.len(),
-            inner.nodes[y.id].value.len()
+            seed.len() == len,
+            "backward_with: seed has {} values, output has {len}",
+            seed.len()
         );
         for a in inner.adj.drain(..) {
             inner.pool.give(a);
         }
-        for i in 0..n {
-            let buf = if inner.needs_grad[i] {
-                inner.pool.zeroed(inner.nodes[i].value.len())
-            } else {
-                Vec::new()
+        for i in 0..=y.id {
+            let node = &inner.nodes[i];
+            let buf = match node.needs_grad {
+                true => inner.pool.zeroed(node.value.len()),
+                false => Vec::new(),
             };
             inner.adj.push(buf);
         }
-        if !inner.needs_grad[y.id] {
+        if !inner.nodes[y.id].needs_grad {
             return;
         }
         inner.adj[y.id].copy_from_slice(seed);
-        for i in (0..n).rev() {
-            if !inner.needs_grad[i] {
+        for i in (0..=y.id).rev() {
+            if !inner.nodes[i].needs_grad {
                 continue;
             }
-            let g = std::mem::take(&mut inner.adj[i]);
-            let mut adj = Adjoints {
-                adj: &mut inner.adj,
-                needs: &inner.needs_grad,
-                pool: &mut inner.pool,
-            };
-            inner.nodes[i].op.backward(&inner.nodes, i, &g, &mut adj);
-            inner.adj[i] = g;
+            inner.backward_node(i);
             if inner.guard && inner.non_finite.is_none() {
                 // blame the op whose backward first wrote a non-finite adjoint
-                let bad = inner.nodes[i]
-                    .op
-                    .inputs()
-                    .into_iter()
-                    .find_map(|j| inner.adj[j].iter().position(|v| !v.all_finite()));
-                if let Some(e) = bad {
-                    let op = inner.nodes[i].op.name();
+                let node = &inner.nodes[i];
+                let bad = inner.inputs[node.inputs.clone()]
+                    .iter()
+                    .find_map(|&j| inner.adj[j].iter().position(|v| !v.all_finite()));
+                if let Some(element) = bad {
                     inner.non_finite = Some(NonFinite {
                         node: i,
-                        op,
-                        element: e,
+                        op: node.name(),
+                        element,
                         in_backward: true,
                     });
                 }
@@ -389,39 +424,43 @@ impl<T: Scalar> Tape<T> {
     /// Writes the adjoint of `x` into `out`.
     pub fn grad_into(&self, x: Var<'_, T>, out: &mut [T]) {
         let inner = self.inner.borrow();
+        let len = inner.nodes[x.id].value.len();
         assert!(
-            out.len() == inner.nodes[x.id].value.len(),
-            "grad_into: buffer has {} values, node has {}",
-            out.len(),
-            inner.nodes[x.id].value.len()
+            out.len() == len,
+            "grad_into: buffer has {} values, node has {len}",
+            out.len()
         );
         match inner.adj.get(x.id) {
             Some(a) if !a.is_empty() => out.copy_from_slice(a),
             _ => out.fill(T::zero()),
         }
     }
+
+    fn node(&self, id: usize) -> Ref<'_, Node<T>> {
+        Ref::map(self.inner.borrow(), |inner| &inner.nodes[id])
+    }
 }
 
 impl<'t, T: Scalar> Var<'t, T> {
     /// `(rows, cols)`.
     pub fn shape(&self) -> (usize, usize) {
-        self.tape.inner().nodes[self.id].shape()
+        let n = self.tape.node(self.id);
+        (n.rows, n.cols)
     }
     /// Number of elements.
     pub fn len(&self) -> usize {
-        self.tape.inner().nodes[self.id].value.len()
+        self.tape.node(self.id).value.len()
     }
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
     /// A copy of the value, row-major.
     pub fn value(&self) -> Vec<T> {
-        self.tape.inner().nodes[self.id].value.clone()
+        self.tape.node(self.id).value.clone()
     }
     /// The value of a `1 × 1` node.
     pub fn item(&self) -> T {
-        let inner = self.tape.inner();
-        let n = &inner.nodes[self.id];
+        let n = self.tape.node(self.id);
         assert!(
             n.value.len() == 1,
             "item: node is {}x{}, not 1x1",
@@ -437,11 +476,5 @@ impl<'t, T: Scalar> Var<'t, T> {
     /// Position of the node on its tape.
     pub fn index(&self) -> usize {
         self.id
-    }
-    pub(crate) fn same_tape(&self, other: &Var<'t, T>, op: &str) {
-        assert!(
-            std::ptr::eq(self.tape, other.tape),
-            "{op}: variables from different tapes"
-        );
     }
 }

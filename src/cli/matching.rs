@@ -3,10 +3,13 @@
 //! varifold fidelity, solved through the multiscale `matching.stages` schedule (rescaled to the
 //! target's size) and then time refinement. The source is first pre-aligned to the target
 //! (`--prealign` / `matching.prealign`: `rigid` by default, `similarity` or `none`), so the frames
-//! are in the target's frame. Writes the path's frames, `report.json` (with the fidelity before
-//! and after, `prealignment`: the motion `x ↦ s R x + t` found, or null, and `fit`: Chamfer
-//! and Hausdorff distances of the last frame to the target), `energy.svg` and `path.png` (the
-//! frames, then the target).
+//! are in the target's frame; with several pre-alignment candidates (`matching.prealign_candidates`)
+//! the coarse stages run from each and the path of lowest objective goes on. Writes the path's
+//! frames, `report.json` (with the fidelity before and after, `prealignment`: the motion
+//! `x ↦ s R x + t` the path started from, or null, `prealignment_candidates`: every candidate
+//! tried, with its motion, its objective `E + λ·D` after the selection stages and whether it was
+//! chosen, and `fit`: Chamfer and Hausdorff distances of the last frame to the target),
+//! `energy.svg` and `path.png` (the frames, then the target).
 
 use std::path::PathBuf;
 
@@ -70,6 +73,7 @@ pub(crate) fn solve(
         frames,
         reports,
         prealignment,
+        candidates,
     } = match_meshes(source, target, metric, &config.matching(), ctx)?;
     let last = reports.last().expect("matching runs at least one stage");
     let sigma = last.terms["sigma"];
@@ -98,6 +102,10 @@ pub(crate) fn solve(
     result.extra.insert(
         "prealignment".to_string(),
         serde_json::to_value(prealignment).expect("a pre-alignment is plain numbers"),
+    );
+    result.extra.insert(
+        "prealignment_candidates".to_string(),
+        serde_json::to_value(candidates).expect("the candidates are plain numbers"),
     );
     result.extra.insert("fit".to_string(), fit);
 

@@ -114,6 +114,7 @@ pub(crate) fn run(args: &Args, output: Output) -> CommandResult {
     let result = RunResult {
         paths,
         meshes: vec![("mean.ply".into(), mean_mesh)],
+        arrays: Vec::new(),
         panels,
         reports: mean.reports,
         energy_terms: H2Terms::from_array(terms),

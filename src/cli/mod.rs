@@ -4,16 +4,24 @@
 mod bench;
 mod config;
 mod demo;
+mod encode;
 mod energy;
+mod eval;
+mod extrapolate;
 mod geodesic;
 mod info;
 mod inputs;
+mod interpolate;
+mod latent;
 mod matching;
 mod mean;
+mod model;
 mod resume;
 mod retrieve;
 mod run_output;
+mod sample;
 mod shoot;
+mod transfer;
 mod varifold;
 
 use std::error::Error;
@@ -60,6 +68,21 @@ enum Command {
     Bench(bench::Args),
     /// Shape, pose or motion retrieval over a CSV manifest: distances and NN/FT/ST scores.
     Retrieve(retrieve::Args),
+    /// Registers a scan of any connectivity in a deformation model.
+    Encode(encode::Args),
+    /// The latent geodesic between two meshes in a deformation model.
+    Interpolate(interpolate::Args),
+    /// Geodesic shooting in a deformation model from two frames.
+    Extrapolate(extrapolate::Args),
+    /// A motion's poses on another body's shape, through a deformation model.
+    Transfer(transfer::Args),
+    /// Hausdorff, Chamfer (both conventions) and varifold distances of two meshes.
+    Eval(eval::Args),
+    /// Deformation models (`model build`).
+    #[command(subcommand)]
+    Model(model::Command),
+    /// Random bodies from a model: mixtures of training velocities shot from the template.
+    Sample(sample::Args),
 }
 
 /// The result of a subcommand: nothing, or a message for stderr.
@@ -102,6 +125,13 @@ pub fn main() -> ExitCode {
         Command::Config(args) => config::run(args, output),
         Command::Bench(args) => bench::run(args, output),
         Command::Retrieve(args) => retrieve::run(args, output),
+        Command::Encode(args) => encode::run(args, output),
+        Command::Interpolate(args) => interpolate::run(args, output),
+        Command::Extrapolate(args) => extrapolate::run(args, output),
+        Command::Transfer(args) => transfer::run(args, output),
+        Command::Eval(args) => eval::run(args, output),
+        Command::Model(command) => model::run(command, output),
+        Command::Sample(args) => sample::run(args, output),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

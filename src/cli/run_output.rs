@@ -71,6 +71,8 @@ pub(crate) struct RunResult {
     pub paths: Vec<PathFrames>,
     /// Single meshes written as `DIR/<name>` (e.g. `mean.ply`).
     pub meshes: Vec<(String, Mesh)>,
+    /// Arrays written as `DIR/<name>` (`.npy`, `f8`): name, shape, values in C order.
+    pub arrays: Vec<(String, Vec<usize>, Vec<f64>)>,
     /// What `path.png` shows, left to right.
     pub panels: Vec<Mesh>,
     pub reports: Vec<StageReport>,
@@ -94,6 +96,7 @@ impl RunResult {
             panels: path.meshes(),
             paths: vec![path],
             meshes: Vec::new(),
+            arrays: Vec::new(),
             reports,
             fidelity: None,
             extra: serde_json::Map::new(),
@@ -250,6 +253,11 @@ impl Run {
         for (name, m) in &result.meshes {
             let path = self.dir.join(name);
             write_mesh(&path, m)?;
+            files.push(self.relative(&path));
+        }
+        for (name, shape, values) in &result.arrays {
+            let path = self.dir.join(name);
+            elastica::npy::write_f8(&path, shape, values)?;
             files.push(self.relative(&path));
         }
         let series: Vec<Series> = result

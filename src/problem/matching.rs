@@ -13,6 +13,14 @@
 //! weak fidelity first), optionally on a decimated source first
 //! (multiresolution: solve, subdivide the path, continue), then refines time
 //! (more frames) at the last stage. Every stage is one solve with its own report.
+//!
+//! **Elastic selection of the pre-alignment.** The rigid fit alone cannot always tell a body's
+//! orientation when the source and the target are in different poses (a T pose's spread arms
+//! fit a lunge's spread legs). The pre-alignment then offers up to
+//! [`MatchingConfig::prealign_candidates`] distinct poses
+//! ([`crate::problem::prealign::prealign_candidates`]); the first [`SELECTION_STAGES`] stages of
+//! the schedule (the coarse, cheap ones) run from each, and the path of lowest objective
+//! `E + λ·D` at the last of them goes on through the rest of the schedule.
 
 use serde::{Deserialize, Serialize};
 
@@ -25,7 +33,7 @@ use crate::mesh::geometry::FaceIndex;
 use crate::mesh::remesh::{decimate, subdivide_midpoint};
 use crate::problem::path::{Frames, PathEnergy, assemble_frames, resample};
 use crate::problem::prealign::{
-    Prealign, PrealignOptions, Prealignment, prealign, principal_extents,
+    Prealign, PrealignOptions, Prealignment, prealign_candidates, principal_extents,
 };
 use crate::problem::precondition::PathPreconditioner;
 use crate::problem::solve::{SolveContext, SolverConfig, StageReport, run_preconditioned_stage};
@@ -95,8 +103,13 @@ pub struct MatchingConfig {
     pub multires_levels: usize,
     /// Pre-alignment of the source to the target before the path is solved: `none`, `rigid`
     /// (default: `x ↦ R x + t`) or `similarity` (`x ↦ s R x + t`), found by
-    /// [`crate::problem::prealign::prealign`] with the varifold kernels below.
+    /// [`crate::problem::prealign::prealign_candidates`] with the varifold kernels below.
     pub prealign: Prealign,
+    /// How many distinct pre-alignment poses (rotations more than 20° apart) the first
+    /// [`SELECTION_STAGES`] stages are run from before the path of lowest objective is kept
+    /// (default 3, at least 1; 1 solves from the best rigid fit alone). Unused with
+    /// `prealign = "none"`.
+    pub prealign_candidates: usize,
     /// Kernels, discretisation, precision and truncation of the varifold fidelity and of the
     /// pre-alignment (σ is set per stage). Not a key of this section: the one route from a
     /// configuration is [`crate::config::Config::matching`], which fills it from `[varifold]` and
@@ -130,6 +143,7 @@ impl Default for MatchingConfig {
             symmetric: false,
             multires_levels: 0,
             prealign: Prealign::Rigid,
+            prealign_candidates: 3,
             varifold: None,
             solver: SolverConfig::default(),
         }
@@ -162,6 +176,9 @@ impl MatchingConfig {
                 "reference_size",
                 format!("{} must be > 0", self.reference_size),
             );
+        }
+        if self.prealign_candidates == 0 {
+            return bad("prealign_candidates", "must be at least 1".to_string());
         }
         self.solver.validate()
     }
@@ -260,20 +277,188 @@ impl<E: PathEnergy> Function for Matching<'_, E> {
     }
 }
 
+/// Number of leading stages of the schedule run from every pre-alignment candidate (or all
+/// stages, when the schedule is shorter).
+pub const SELECTION_STAGES: usize = 2;
+
+/// A pre-alignment candidate from which [`match_meshes`] ran the selection stages.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct CandidateTrial {
+    /// The pose the path started from (its rotation, translation and rigid-fit distances).
+    pub prealignment: Prealignment,
+    /// The objective `E + λ·D` (plus `λ·D(q⁰, S)` when symmetric) at the end of the last
+    /// selection stage, the selection criterion.
+    pub objective: f64,
+    /// Its parts: the path energy `E` and the fidelity `D(q^{N−1}, T)` (unit⁴).
+    pub energy: f64,
+    pub fidelity: f64,
+    /// Solver iterations and wall time (s) of its selection stages.
+    pub iterations: usize,
+    pub seconds: f64,
+    /// Whether the rest of the schedule continued from this candidate's path.
+    pub chosen: bool,
+}
+
+impl CandidateTrial {
+    /// The trial of `prealignment` whose selection stages ended with `reports` (not chosen).
+    fn new(prealignment: Prealignment, reports: &[StageReport]) -> Self {
+        let last = reports.last().expect("a schedule has a stage");
+        CandidateTrial {
+            prealignment,
+            objective: last.objective,
+            energy: last.terms["energy"],
+            fidelity: last.terms["fidelity"],
+            iterations: reports.iter().map(|r| r.iterations).sum(),
+            seconds: reports.iter().map(|r| r.seconds).sum(),
+            chosen: false,
+        }
+    }
+}
+
 /// Result of [`match_meshes`]: the path (frames in `mesh`'s connectivity,
 /// which is the source's unless multiresolution changed it, in the target's frame), one report
-/// per stage, and the pre-alignment that moved the source before the path was solved (`None`
-/// for [`Prealign::None`]).
+/// per stage of that path, the pre-alignment that moved the source before the path was solved
+/// (`None` for [`Prealign::None`]), and every pre-alignment candidate tried, in the order of
+/// [`prealign_candidates`] (empty for [`Prealign::None`]).
 pub struct MatchResult {
     pub mesh: Mesh,
     pub frames: Frames,
     pub reports: Vec<StageReport>,
     pub prealignment: Option<Prealignment>,
+    pub candidates: Vec<CandidateTrial>,
+}
+
+/// A path being solved from one start: the moved source, the connectivity the path is in,
+/// its frames and the reports of its stages so far.
+struct PathState {
+    source: Mesh,
+    mesh: Mesh,
+    path: Frames,
+    reports: Vec<StageReport>,
+}
+
+/// What every stage of one [`match_meshes`] call shares.
+struct Stages<'a, B> {
+    target: &'a Mesh,
+    metric: B,
+    config: &'a MatchingConfig,
+    base: VarifoldParams,
+    ctx: &'a SolveContext,
+}
+
+impl<E: PathEnergy, B: Fn(&Mesh) -> Result<E, Error>> Stages<'_, B> {
+    /// The state at the start of a path from `source` (already moved): `config.frames[0]`
+    /// copies of it, on a decimated copy with multiresolution.
+    fn start(&self, source: Mesh) -> PathState {
+        let config = self.config;
+        let mesh = if config.multires_levels > 0 {
+            decimate(
+                &source,
+                (source.n_faces() >> (2 * config.multires_levels)).max(20),
+            )
+        } else {
+            source.clone()
+        };
+        PathState {
+            path: vec![mesh.positions_flat(); config.frames[0]],
+            source,
+            mesh,
+            reports: Vec::new(),
+        }
+    }
+
+    /// Solves one stage on `state`'s path with `n_frames` frames; its report is appended.
+    fn run(
+        &self,
+        state: &mut PathState,
+        n_frames: usize,
+        stage: FidelityStage,
+        label: String,
+    ) -> Result<(), Error> {
+        let (config, mesh) = (self.config, &state.mesh);
+        let energy = (self.metric)(mesh)?;
+        let faces = FaceIndex::new(&mesh.faces, mesh.n_vertices())?;
+        let params = VarifoldParams {
+            sigma: stage.sigma,
+            ..self.base
+        };
+        let target_v = VarifoldTarget::new(self.target, params)?;
+        let source_v = if config.symmetric {
+            Some(VarifoldTarget::new(&state.source, params)?)
+        } else {
+            None
+        };
+        if state.path.len() != n_frames {
+            state.path = resample(&state.path, n_frames);
+        }
+        let start = state.path[0].clone();
+        let problem = Matching {
+            energy: &energy,
+            faces: &faces,
+            n_frames,
+            start: (!config.symmetric).then_some(start.as_slice()),
+            target: target_v,
+            source: source_v,
+            lambda: stage.lambda,
+        };
+        let skip = usize::from(!config.symmetric);
+        let x0: Vec<f64> = state.path[skip..].concat();
+        // With several free frames the fidelity's curvature on the last one breaks the product
+        // form, so the assembled whole-path model is factorised instead.
+        let preconditioner = match energy.h2_metric() {
+            Some(metric) if config.solver.precondition => {
+                let free = n_frames - skip;
+                let p = PathPreconditioner::new(metric, n_frames, (skip..n_frames).collect())?;
+                let end = &x0[x0.len() - 3 * mesh.n_vertices()..];
+                let p = p.with_end_curvature(end_translation_curvature(&problem, &x0), end)?;
+                let p = if free > 1 { p.coupled(n_frames)? } else { p };
+                Some(Box::new(p) as Box<dyn solvers::Preconditioner>)
+            }
+            _ => None,
+        };
+        let (x, mut report) = run_preconditioned_stage(
+            &label,
+            &problem,
+            preconditioner,
+            &x0,
+            &config.solver,
+            self.ctx,
+        )?;
+        report.terms = problem.terms(&x);
+        state.reports.push(report);
+        state.path = problem.frames(&x);
+        Ok(())
+    }
+
+    /// Runs `stages` (numbered from `first`) on `state` with `config.frames[0]` frames; `prefix`
+    /// leads every label.
+    fn run_schedule(
+        &self,
+        state: &mut PathState,
+        stages: &[FidelityStage],
+        first: usize,
+        prefix: &str,
+    ) -> Result<(), Error> {
+        let n0 = self.config.frames[0];
+        for (i, st) in stages.iter().enumerate() {
+            let label = format!(
+                "{prefix}stage {}: sigma {:.4} lambda {:.1e} ({} faces, {n0} frames)",
+                first + i,
+                st.sigma,
+                st.lambda,
+                state.mesh.n_faces()
+            );
+            self.run(state, n0, *st, label)?;
+        }
+        Ok(())
+    }
 }
 
 /// Matches `source` to `target`, after moving the source by the configured pre-alignment
-/// (the symmetric variant's fidelity to the source uses the moved source). `metric` builds the path energy for a
-/// connectivity (it is called again when multiresolution changes it).
+/// (the symmetric variant's fidelity to the source uses the moved source). With several
+/// pre-alignment candidates, the first [`SELECTION_STAGES`] stages run from each and the path
+/// of lowest objective continues (see the module documentation). `metric` builds the path
+/// energy for a connectivity (it is called again when multiresolution changes it).
 pub fn match_meshes<E, B>(
     source: &Mesh,
     target: &Mesh,
@@ -301,136 +486,82 @@ where
             lambda: st.lambda / (s * s),
         })
         .collect();
+    let schedule = Stages {
+        target,
+        metric,
+        config,
+        base,
+        ctx,
+    };
+    let (selection, rest) = stages.split_at(SELECTION_STAGES.min(stages.len()));
 
-    let prealignment = match config.prealign {
-        Prealign::None => None,
-        mode => Some(prealign(
+    let poses: Vec<Option<Prealignment>> = match config.prealign {
+        Prealign::None => vec![None],
+        mode => prealign_candidates(
             source,
             target,
             &PrealignOptions {
                 similarity: mode == Prealign::Similarity,
                 varifold: base,
+                candidates: config.prealign_candidates,
                 ..PrealignOptions::default()
             },
-        )?),
+        )?
+        .into_iter()
+        .map(Some)
+        .collect(),
     };
-    let aligned;
-    let source = match &prealignment {
-        Some(p) => {
-            aligned = p.apply_to_mesh(source);
-            &aligned
-        }
-        None => source,
-    };
-
-    let last_stage = *stages.last().expect("validated: at least one stage");
-
-    // Multiresolution: start on a decimated source.
-    let mut mesh = if config.multires_levels > 0 {
-        decimate(
-            source,
-            (source.n_faces() >> (2 * config.multires_levels)).max(20),
-        )
-    } else {
-        source.clone()
-    };
-    let mut path: Frames = vec![mesh.positions_flat(); config.frames[0]];
-    let mut reports = Vec::new();
-
-    let mut run = |mesh: &Mesh,
-                   path: &mut Frames,
-                   n_frames: usize,
-                   stage: FidelityStage,
-                   label: String|
-     -> Result<(), Error> {
-        let energy = metric(mesh)?;
-        let faces = FaceIndex::new(&mesh.faces, mesh.n_vertices())?;
-        let params = VarifoldParams {
-            sigma: stage.sigma,
-            ..base
-        };
-        let target_v = VarifoldTarget::new(target, params)?;
-        let source_v = if config.symmetric {
-            Some(VarifoldTarget::new(source, params)?)
+    let several = poses.len() > 1;
+    let mut states = Vec::with_capacity(poses.len());
+    let mut candidates = Vec::new();
+    for (c, pose) in poses.iter().enumerate() {
+        let moved = pose.map_or_else(|| source.clone(), |p| p.apply_to_mesh(source));
+        let mut state = schedule.start(moved);
+        let prefix = if several {
+            format!("candidate {c}: ")
         } else {
-            None
+            String::new()
         };
-        if path.len() != n_frames {
-            *path = resample(path, n_frames);
+        schedule.run_schedule(&mut state, selection, 0, &prefix)?;
+        if let Some(pose) = pose {
+            candidates.push(CandidateTrial::new(*pose, &state.reports));
         }
-        let start = path[0].clone();
-        let problem = Matching {
-            energy: &energy,
-            faces: &faces,
-            n_frames,
-            start: (!config.symmetric).then_some(start.as_slice()),
-            target: target_v,
-            source: source_v,
-            lambda: stage.lambda,
-        };
-        let skip = usize::from(!config.symmetric);
-        let x0: Vec<f64> = path[skip..].concat();
-        // With several free frames the fidelity's curvature on the last one breaks the product
-        // form, so the assembled whole-path model is factorised instead.
-        let preconditioner = match energy.h2_metric() {
-            Some(metric) if config.solver.precondition => {
-                let free = n_frames - skip;
-                let p = PathPreconditioner::new(metric, n_frames, (skip..n_frames).collect())?;
-                let end = &x0[x0.len() - 3 * mesh.n_vertices()..];
-                let p = p.with_end_curvature(end_translation_curvature(&problem, &x0), end)?;
-                let p = if free > 1 { p.coupled(n_frames)? } else { p };
-                Some(Box::new(p) as Box<dyn solvers::Preconditioner>)
-            }
-            _ => None,
-        };
-        let (x, mut report) =
-            run_preconditioned_stage(&label, &problem, preconditioner, &x0, &config.solver, ctx)?;
-        report.terms = problem.terms(&x);
-        reports.push(report);
-        *path = problem.frames(&x);
-        Ok(())
-    };
-
-    let n0 = config.frames[0];
-    for (i, st) in stages.iter().enumerate() {
-        run(
-            &mesh,
-            &mut path,
-            n0,
-            *st,
-            format!(
-                "stage {i}: sigma {:.4} lambda {:.1e} ({} faces, {n0} frames)",
-                st.sigma,
-                st.lambda,
-                mesh.n_faces()
-            ),
-        )?;
+        states.push(state);
     }
+    // The first of equal objectives (the better rigid fit) is chosen.
+    let best = candidates
+        .iter()
+        .enumerate()
+        .min_by(|a, b| a.1.objective.total_cmp(&b.1.objective))
+        .map_or(0, |(c, _)| c);
+    if let Some(trial) = candidates.get_mut(best) {
+        trial.chosen = true;
+    }
+    let prealignment = poses[best];
+    let mut state = states.swap_remove(best);
+
+    schedule.run_schedule(&mut state, rest, selection.len(), "")?;
+    let last_stage = *stages.last().expect("validated: at least one stage");
     for level in 0..config.multires_levels {
-        let sub = subdivide_midpoint(&mesh);
-        path = path.iter().map(|q| sub.map.apply(q, 3)).collect();
-        mesh = sub.mesh;
-        run(
-            &mesh,
-            &mut path,
-            n0,
-            last_stage,
-            format!("multires level {}: {} faces", level + 1, mesh.n_faces()),
-        )?;
+        let sub = subdivide_midpoint(&state.mesh);
+        state.path = state.path.iter().map(|q| sub.map.apply(q, 3)).collect();
+        state.mesh = sub.mesh;
+        let label = format!(
+            "multires level {}: {} faces",
+            level + 1,
+            state.mesh.n_faces()
+        );
+        schedule.run(&mut state, config.frames[0], last_stage, label)?;
     }
     for &n_frames in &config.frames[1..] {
-        run(
-            &mesh,
-            &mut path,
-            n_frames,
-            last_stage,
-            format!("time refinement: {n_frames} frames"),
-        )?;
+        let label = format!("time refinement: {n_frames} frames");
+        schedule.run(&mut state, n_frames, last_stage, label)?;
     }
     Ok(MatchResult {
-        mesh,
-        frames: path,
-        reports,
+        mesh: state.mesh,
+        frames: state.path,
+        reports: state.reports,
         prealignment,
+        candidates,
     })
 }

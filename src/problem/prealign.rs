@@ -5,24 +5,30 @@
 //! fixed to 1 for a rigid motion) minimising the varifold distance `D(s R S + t, T)` (see
 //! [`crate::energy::varifold`]), in three steps:
 //!
-//! 1. **Starts.** Both meshes are centred at their area-weighted centroids `c_S`, `c_T`; their
-//!    principal axes are the eigenvectors of the surface's second moments
-//!    `M = ∫ (x − c)(x − c)ᵀ dA` (exact per triangle), ordered by decreasing eigenvalue, in
-//!    matrices `V_S`, `V_T`. The starts are the identity rotation (only the centroids matched:
-//!    many scans are moved only slightly) and every proper `R₀ = V_T P V_Sᵀ`, `P` a signed
-//!    permutation with `det R₀ = +1`: the 4 sign patterns of the ordered axes, and the axis
-//!    permutations between axes whose RMS extents `√(λ/A)` are within
-//!    [`PrealignOptions::axis_tolerance`] of each other (relatively) in either mesh. Each start
-//!    maps `c_S` onto `c_T` (with `s₀ = ρ_T / ρ_S` for a similarity, `ρ = √(tr M / A)` the RMS
-//!    radius).
+//! 1. **Starts.** The identity and the proper rotations between the two meshes' principal axes
+//!    (module `prealign_starts`: sign flips, and permutations of axes of similar
+//!    extent). Each start maps the source's area-weighted centroid `c_S` onto the target's `c_T`
+//!    (with `s₀ = ρ_T / ρ_S` for a similarity, `ρ = √(tr M / A)` the RMS radius, `M` the
+//!    surface's second moments about its centroid).
 //! 2. **Coarse search.** From each start, L-BFGS over the rotation vector `ω` (exponential map,
 //!    composed on the start's rotation about `c_T`), the translation and, for a similarity,
 //!    `ln s`, with `D` at `σ₀ = coarse_sigma · ρ_T` on decimated copies of both meshes
-//!    (all on the autodiff tape). The start of lowest final distance is kept.
-//! 3. **Refinement.** From the best coarse pose, the same search at the finer
-//!    `σ₁ = fine_sigma · ρ_T`, which locates the surfaces more sharply. When the pose found
-//!    does not lower `D` at `σ₁` on the full meshes below that of the source as given, the
-//!    identity is returned (the source is already as well placed as the search can tell).
+//!    (all on the autodiff tape). The final poses are ranked by their distance, and the first
+//!    [`PrealignOptions::candidates`] whose rotations are pairwise more than
+//!    [`PrealignOptions::separation_degrees`] apart are kept (the angle of `R_a R_bᵀ`,
+//!    [`rotation_angle_between`]).
+//! 3. **Refinement.** From each kept pose, the same search at the finer
+//!    `σ₁ = fine_sigma · ρ_T`, which locates the surfaces more sharply. A refined pose that does
+//!    not lower `D` at `σ₁` on the full meshes below that of the source as given is replaced by
+//!    the identity (the source is already as well placed as the search can tell). The candidates
+//!    ([`prealign_candidates`]) are the refined poses by increasing full-mesh `D` at `σ₁`, each
+//!    more than the separation away from every better one; [`prealign`] is the first.
+//!
+//! With one candidate this is a single refinement of the best coarse pose. Several candidates
+//! let a caller decide between poses the rigid fit cannot tell apart: between bodies in
+//! different poses, a T pose's spread arms fit a lunge's spread legs nearly as well as its own
+//! legs do, so the best rigid fit can be upside down
+//! ([`crate::problem::matching::match_meshes`] decides by a few deformation stages).
 //!
 //! `ρ_T` depends on the target's shape only, not on how it is rotated (unlike its bounding box);
 //! for a standing adult it is about 0.5 m, so the default `σ₀ = ρ_T` is close to the first σ of
@@ -32,7 +38,6 @@ use std::fmt;
 use std::str::FromStr;
 use std::time::Instant;
 
-use nalgebra::{Matrix3, SymmetricEigen};
 use serde::{Deserialize, Serialize};
 
 use autodiff::{Function, Scalar, Var, concat_cols};
@@ -43,11 +48,12 @@ use crate::energy::varifold::{
 };
 use crate::error::{Error, parse_name};
 use crate::mesh::Mesh;
-use crate::mesh::align::{Centring, RigidMotion, centre};
+use crate::mesh::align::RigidMotion;
 use crate::mesh::geometry::FaceIndex;
 use crate::mesh::remesh::decimate;
 use crate::mesh::vec3::{self, Vec3};
 use crate::objective::TapeObjective;
+use crate::problem::prealign_starts::{Frame, starts};
 
 /// Which pre-alignment [`crate::problem::matching::match_meshes`] runs on the source.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
@@ -80,7 +86,7 @@ impl fmt::Display for Prealign {
     }
 }
 
-/// Settings of [`prealign`]. Scales are relative to the target's RMS radius `ρ_T` (see the
+/// Settings of [`prealign_candidates`] and [`prealign`]. Scales are relative to the target's RMS radius `ρ_T` (see the
 /// module documentation), so they suit any unit.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PrealignOptions {
@@ -90,7 +96,7 @@ pub struct PrealignOptions {
     pub varifold: VarifoldParams,
     /// `σ₀ / ρ_T` of the coarse search from every start (default 1).
     pub coarse_sigma: f64,
-    /// `σ₁ / ρ_T` of the refinement of the best start (default 0.25).
+    /// `σ₁ / ρ_T` of the refinement of each candidate (default 0.25).
     pub fine_sigma: f64,
     /// Both meshes are decimated to at most this many faces for the coarse search (default
     /// 1000); the refinement uses [`PrealignOptions::fine_faces`].
@@ -102,8 +108,14 @@ pub struct PrealignOptions {
     pub axis_tolerance: f64,
     /// L-BFGS iterations of each coarse search (default 60).
     pub coarse_iterations: usize,
-    /// L-BFGS iterations of the refinement (default 100).
+    /// L-BFGS iterations of each refinement (default 100).
     pub fine_iterations: usize,
+    /// At most this many coarse poses are refined and returned (default 3, at least 1; 1 refines
+    /// the best coarse pose only).
+    pub candidates: usize,
+    /// Candidates' rotations are pairwise more than this angle apart (degrees, in [0, 180];
+    /// default 20).
+    pub separation_degrees: f64,
 }
 
 impl Default for PrealignOptions {
@@ -118,6 +130,8 @@ impl Default for PrealignOptions {
             axis_tolerance: 0.25,
             coarse_iterations: 60,
             fine_iterations: 100,
+            candidates: 3,
+            separation_degrees: 20.0,
         }
     }
 }
@@ -152,11 +166,20 @@ impl PrealignOptions {
                 return bad(name, format!("{faces}: at least 4 faces are needed"));
             }
         }
+        if self.candidates == 0 {
+            return bad("candidates", "at least one candidate is needed".to_string());
+        }
+        if !(0.0..=180.0).contains(&self.separation_degrees) {
+            return bad(
+                "separation_degrees",
+                format!("{} is not in [0, 180]", self.separation_degrees),
+            );
+        }
         Ok(())
     }
 }
 
-/// The pre-alignment found by [`prealign`]: `x ↦ s R x + t`, with `R = motion.rotation`,
+/// A pre-alignment found by [`prealign_candidates`]: `x ↦ s R x + t`, with `R = motion.rotation`,
 /// `t = motion.translation` (metres, or the meshes' unit) and `s = scale` (1 for a rigid
 /// motion). It moves the source into the target's frame.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -171,7 +194,7 @@ pub struct Prealignment {
     pub distance_after: f64,
     /// Number of starts searched.
     pub starts: usize,
-    /// Wall time (s).
+    /// Wall time of the whole search (s), the same for every candidate of one call.
     pub seconds: f64,
 }
 
@@ -196,16 +219,30 @@ fn pose_apply(motion: &RigidMotion, scale: f64, x: Vec3) -> Vec3 {
     vec3::add(rotated, motion.translation)
 }
 
-/// Aligns `source` to `target` (see the module documentation).
+/// Aligns `source` to `target`: the first (best) of [`prealign_candidates`].
 ///
 /// # Errors
-/// [`Error::InvalidData`] when either mesh is invalid (empty, non-finite coordinates, bad
-/// faces) and [`Error::BadParameter`] when a mesh has zero area or an option is out of range.
+/// As [`prealign_candidates`].
 pub fn prealign(
     source: &Mesh,
     target: &Mesh,
     options: &PrealignOptions,
 ) -> Result<Prealignment, Error> {
+    let mut candidates = prealign_candidates(source, target, options)?;
+    Ok(candidates.swap_remove(0))
+}
+
+/// Up to [`PrealignOptions::candidates`] distinct poses of `source` on `target`, by increasing
+/// `distance_after` (see the module documentation); never empty.
+///
+/// # Errors
+/// [`Error::InvalidData`] when either mesh is invalid (empty, non-finite coordinates, bad
+/// faces) and [`Error::BadParameter`] when a mesh has zero area or an option is out of range.
+pub fn prealign_candidates(
+    source: &Mesh,
+    target: &Mesh,
+    options: &PrealignOptions,
+) -> Result<Vec<Prealignment>, Error> {
     let started = Instant::now();
     options.validate()?;
     let (source_frame, target_frame) = (Frame::of(source, "source")?, Frame::of(target, "target")?);
@@ -220,6 +257,7 @@ pub fn prealign(
     } else {
         1.0
     };
+    let separation = options.separation_degrees.to_radians();
 
     let coarse = Search::new(
         source,
@@ -230,19 +268,21 @@ pub fn prealign(
         options.similarity,
     )?;
     let starts = starts(&source_frame, &target_frame, options.axis_tolerance);
-    let mut best: Option<(f64, RigidMotion, f64)> = None;
-    for rotation in &starts {
-        let moved_centre = rotation.map(|row| scale0 * vec3::dot(row, source_frame.centre));
-        let start = RigidMotion {
-            rotation: *rotation,
-            translation: vec3::sub(target_frame.centre, moved_centre),
-        };
-        let (value, motion, scale) = coarse.minimise(&start, scale0, options.coarse_iterations);
-        if best.is_none_or(|(v, ..)| value < v) {
-            best = Some((value, motion, scale));
-        }
-    }
-    let (_, motion, scale) = best.expect("the identity is always a start");
+    let mut poses: Vec<(f64, RigidMotion, f64)> = starts
+        .iter()
+        .map(|rotation| {
+            let moved_centre = rotation.map(|row| scale0 * vec3::dot(row, source_frame.centre));
+            let start = RigidMotion {
+                rotation: *rotation,
+                translation: vec3::sub(target_frame.centre, moved_centre),
+            };
+            coarse.minimise(&start, scale0, options.coarse_iterations)
+        })
+        .collect();
+    // A stable sort: of equal distances, the earlier start (the identity first) leads.
+    poses.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let poses = distinct(poses, options.candidates, separation, |p| &p.1.rotation);
+
     let fine = Search::new(
         source,
         target,
@@ -251,28 +291,148 @@ pub fn prealign(
         &target_frame,
         options.similarity,
     )?;
-    let (_, motion, scale) = fine.minimise(&motion, scale, options.fine_iterations);
+    let fine_params = with_sigma(sigma1);
+    let (distance_before, _) = varifold(source, target, &fine_params)?;
+    let identity = (RigidMotion::identity(), 1.0, distance_before);
+    let mut found = Vec::with_capacity(poses.len());
+    for (_, motion, scale) in poses {
+        let mut pose = refine(
+            &fine,
+            source,
+            target,
+            (&motion, scale),
+            identity,
+            &fine_params,
+            options,
+        )?;
+        pose.starts = starts.len();
+        found.push(pose);
+    }
+    found.sort_by(|a, b| a.distance_after.total_cmp(&b.distance_after));
+    let mut found = distinct(found, options.candidates, separation, |p| {
+        &p.motion.rotation
+    });
+    let seconds = started.elapsed().as_secs_f64();
+    for pose in &mut found {
+        pose.seconds = seconds;
+    }
+    Ok(found)
+}
 
-    let (distance_before, _) = varifold(source, target, &with_sigma(sigma1))?;
-    let mut found = Prealignment {
-        motion,
-        scale,
-        sigma: sigma1,
+/// The refinement of step 3 alone, from a given pose of `source` on `target` (a rigid motion; a
+/// similarity starts at scale 1): kept when the refined pose does not lower `D` at `σ₁`.
+///
+/// # Errors
+/// As [`prealign_candidates`].
+pub fn prealign_from(
+    source: &Mesh,
+    target: &Mesh,
+    start: &RigidMotion,
+    options: &PrealignOptions,
+) -> Result<Prealignment, Error> {
+    let started = Instant::now();
+    options.validate()?;
+    Frame::of(source, "source")?;
+    let target_frame = Frame::of(target, "target")?;
+    let params = VarifoldParams {
+        sigma: options.fine_sigma * target_frame.radius,
+        ..options.varifold
+    };
+    let fine = Search::new(
+        source,
+        target,
+        options.fine_faces,
+        params,
+        &target_frame,
+        options.similarity,
+    )?;
+    let (distance_before, _) = varifold(source, target, &params)?;
+    let at_start = Prealignment {
+        motion: *start,
+        scale: 1.0,
+        sigma: params.sigma,
         distance_before,
         distance_after: 0.0,
-        starts: starts.len(),
+        starts: 1,
         seconds: 0.0,
     };
-    found.distance_after = varifold(&found.apply_to_mesh(source), target, &with_sigma(sigma1))?.0;
-    if found.distance_after >= distance_before {
-        // The search ran on decimated meshes: on the full ones, keep the source as given when
-        // it is not improved on.
-        found.motion = RigidMotion::identity();
-        found.scale = 1.0;
-        found.distance_after = distance_before;
+    let (start_distance, _) = varifold(&at_start.apply_to_mesh(source), target, &params)?;
+    let fallback = (*start, 1.0, start_distance);
+    let mut pose = refine(
+        &fine,
+        source,
+        target,
+        (start, 1.0),
+        fallback,
+        &params,
+        options,
+    )?;
+    pose.distance_before = distance_before;
+    pose.starts = 1;
+    pose.seconds = started.elapsed().as_secs_f64();
+    Ok(pose)
+}
+
+/// The fine search from `(motion, scale)`, measured on the full meshes; `fallback` (a pose and
+/// its full-mesh distance) when the search does not improve on it. The search runs on
+/// decimated meshes, so on the full ones it can lose.
+fn refine(
+    fine: &Search,
+    source: &Mesh,
+    target: &Mesh,
+    (motion, scale): (&RigidMotion, f64),
+    fallback: (RigidMotion, f64, f64),
+    params: &VarifoldParams,
+    options: &PrealignOptions,
+) -> Result<Prealignment, Error> {
+    let (_, motion, scale) = fine.minimise(motion, scale, options.fine_iterations);
+    let mut pose = Prealignment {
+        motion,
+        scale,
+        sigma: params.sigma,
+        distance_before: fallback.2,
+        distance_after: 0.0,
+        starts: 1,
+        seconds: 0.0,
+    };
+    pose.distance_after = varifold(&pose.apply_to_mesh(source), target, params)?.0;
+    if pose.distance_after >= fallback.2 {
+        (pose.motion, pose.scale, pose.distance_after) = fallback;
     }
-    found.seconds = started.elapsed().as_secs_f64();
-    Ok(found)
+    Ok(pose)
+}
+
+/// The first `count` items of `ranked` whose rotations are each more than `separation`
+/// (radians) from those of every earlier item kept.
+fn distinct<T>(
+    ranked: Vec<T>,
+    count: usize,
+    separation: f64,
+    rotation: impl Fn(&T) -> &[[f64; 3]; 3],
+) -> Vec<T> {
+    let mut kept: Vec<T> = Vec::with_capacity(count);
+    for item in ranked {
+        if kept.len() == count {
+            break;
+        }
+        if kept
+            .iter()
+            .all(|k| rotation_angle_between(rotation(k), rotation(&item)) > separation)
+        {
+            kept.push(item);
+        }
+    }
+    kept
+}
+
+/// The angle `θ ∈ [0, π]` (radians) of the rotation `A Bᵀ` that turns `B` into `A` (row-major
+/// rotations): `cos θ = (tr(A Bᵀ) − 1) / 2`, clamped to [−1, 1] against rounding.
+pub fn rotation_angle_between(a: &[[f64; 3]; 3], b: &[[f64; 3]; 3]) -> f64 {
+    // tr(A Bᵀ) = Σ_ij A_ij B_ij.
+    let trace: f64 = (0..3)
+        .map(|i| (0..3).map(|j| a[i][j] * b[i][j]).sum::<f64>())
+        .sum();
+    ((trace - 1.0) / 2.0).clamp(-1.0, 1.0).acos()
 }
 
 /// The extents of `mesh` along its principal axes (max − min of the vertices' projections,
@@ -294,95 +454,6 @@ pub fn principal_extents(mesh: &Mesh) -> Result<[f64; 3], Error> {
                 });
         hi - lo
     }))
-}
-
-/// A mesh's area-weighted centroid, principal axes and RMS radius.
-struct Frame {
-    centre: Vec3,
-    /// Principal axes as columns, by decreasing eigenvalue.
-    axes: Matrix3<f64>,
-    /// RMS extents along the axes, `√(λ_i / A)`.
-    extents: [f64; 3],
-    /// `ρ = √(tr M / A)`.
-    radius: f64,
-}
-
-impl Frame {
-    fn of(mesh: &Mesh, role: &str) -> Result<Self, Error> {
-        mesh.validate()?;
-        let area = mesh.area();
-        if !(area.is_finite() && area > 0.0) {
-            return Err(Error::BadParameter {
-                name: format!("prealign {role}"),
-                message: "the mesh has zero area".to_string(),
-            });
-        }
-        let c = centre(mesh, Centring::AreaWeighted);
-        // ∫_f x xᵀ dA = (a_f / 12) (Σ_i p_i p_iᵀ + s sᵀ), s = Σ_i p_i, for the corners p_i
-        // (relative to the centroid) of a flat triangle.
-        let mut moments = Matrix3::zeros();
-        for (f, a) in mesh.face_areas().into_iter().enumerate() {
-            let p = mesh
-                .corners(f)
-                .map(|x| nalgebra::Vector3::from(vec3::sub(x, c)));
-            let s = p[0] + p[1] + p[2];
-            let outer =
-                p.iter().map(|q| q * q.transpose()).sum::<Matrix3<f64>>() + s * s.transpose();
-            moments += outer * (a / 12.0);
-        }
-        let eigen = SymmetricEigen::new(moments);
-        let mut order = [0, 1, 2];
-        order.sort_by(|&i, &j| eigen.eigenvalues[j].total_cmp(&eigen.eigenvalues[i]));
-        let axes = Matrix3::from_columns(&order.map(|i| eigen.eigenvectors.column(i).into_owned()));
-        let extents = order.map(|i| (eigen.eigenvalues[i].max(0.0) / area).sqrt());
-        Ok(Frame {
-            centre: c,
-            axes,
-            extents,
-            radius: (moments.trace().max(0.0) / area).sqrt(),
-        })
-    }
-
-    /// Whether principal axes `i` and `j` have RMS extents within `tolerance` (relative).
-    fn close(&self, i: usize, j: usize, tolerance: f64) -> bool {
-        let (a, b) = (self.extents[i], self.extents[j]);
-        (a - b).abs() <= tolerance * a.max(b)
-    }
-}
-
-/// The start rotations: the identity, then every proper `V_T P V_Sᵀ` (see the module
-/// documentation).
-fn starts(source: &Frame, target: &Frame, tolerance: f64) -> Vec<[[f64; 3]; 3]> {
-    const PERMUTATIONS: [[usize; 3]; 6] = [
-        [0, 1, 2],
-        [1, 0, 2],
-        [0, 2, 1],
-        [2, 1, 0],
-        [1, 2, 0],
-        [2, 0, 1],
-    ];
-    let mut out = vec![RigidMotion::identity().rotation];
-    for perm in PERMUTATIONS {
-        let allowed = (0..3).all(|k| {
-            let j = perm[k];
-            j == k || source.close(k, j, tolerance) || target.close(k, j, tolerance)
-        });
-        if !allowed {
-            continue;
-        }
-        for signs in 0..8u8 {
-            // P sends source axis k to ± target axis perm[k].
-            let mut p = Matrix3::zeros();
-            for (k, &j) in perm.iter().enumerate() {
-                p[(j, k)] = if signs >> k & 1 == 1 { -1.0 } else { 1.0 };
-            }
-            let r = target.axes * p * source.axes.transpose();
-            if r.determinant() > 0.0 {
-                out.push(std::array::from_fn(|i| std::array::from_fn(|j| r[(i, j)])));
-            }
-        }
-    }
-    out
 }
 
 /// The search meshes at one scale: the decimated source's connectivity, its vertices, and the

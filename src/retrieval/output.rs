@@ -14,19 +14,8 @@ use crate::retrieval::scores::{Scores, classes};
 
 /// Writes the distance matrix as a C-order `f8` `.npy` file of shape `n × n`.
 pub fn write_distances_npy(path: &Path, distances: &DistanceMatrix) -> Result<(), Error> {
-    use npyz::WriterBuilder;
-    let n = distances.n() as u64;
-    let file = std::fs::File::create(path).map_err(|e| Error::io(path, e))?;
-    let mut writer = npyz::WriteOptions::new()
-        .default_dtype()
-        .shape(&[n, n])
-        .writer(std::io::BufWriter::new(file))
-        .begin_nd()
-        .map_err(|e| Error::io(path, e))?;
-    writer
-        .extend(distances.values().iter().copied())
-        .map_err(|e| Error::io(path, e))?;
-    writer.finish().map_err(|e| Error::io(path, e))
+    let n = distances.n();
+    crate::npy::write_f8(path, &[n, n], distances.values())
 }
 
 /// Writes every output file into `dir` (created): `paths` and `labels` one per item, `report`

@@ -1,10 +1,10 @@
 //! Deformation bases: .npy and PLY-folder loading, PCA, motion increments.
 
-use elastica::basis::{
-    from_columns, motion_increments, pca, read_basis_folder, read_basis_npy, write_basis_npy,
-};
 use elastica::mesh::generators::icosphere;
 use elastica::mesh::write_mesh;
+use elastica::model::basis::{
+    from_columns, motion_increments, pca, read_basis_folder, read_basis_npy, write_basis_npy,
+};
 
 fn columns(n3: usize, m: usize) -> Vec<Vec<f64>> {
     (0..m)

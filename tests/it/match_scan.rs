@@ -1,7 +1,7 @@
 //! Unregistered matching of a body to a raw scan that was rigidly moved: the default
-//! `elastica match` pipeline (rigid pre-alignment, the multiscale schedule with certified
-//! truncation, the coupled preconditioner of the time refinement) lands on the scan, with every
-//! stage converged and the motion recovered.
+//! `elastica match` pipeline (rigid pre-alignment with the elastic selection among its
+//! candidates, the multiscale schedule with certified truncation, the coupled preconditioner of
+//! the time refinement) lands on the scan, with every stage converged and the motion recovered.
 
 use std::path::PathBuf;
 
@@ -64,11 +64,15 @@ fn a_body_matches_a_moved_scan_of_another_pose() {
         "three (σ, λ) stages and the time refinement"
     );
 
-    // The found rotation is the scan's (the body is posed differently, so only roughly).
-    let found = result
+    // The found rotation is the scan's (the body is posed differently, so only roughly), that of
+    // the one candidate chosen by the selection stages.
+    let prealignment = result
         .prealignment
-        .expect("rigid pre-alignment is the default")
-        .motion;
+        .expect("rigid pre-alignment is the default");
+    let chosen: Vec<_> = result.candidates.iter().filter(|c| c.chosen).collect();
+    assert_eq!(chosen.len(), 1);
+    assert_eq!(chosen[0].prealignment, prealignment);
+    let found = prealignment.motion;
     let trace: f64 = (0..3)
         .map(|i| (0..3).map(|k| found.rotation[k][i] * r[k][i]).sum::<f64>())
         .sum();

@@ -1,10 +1,12 @@
 //! Rigid and similarity pre-alignment (`problem::prealign`): recovery of known motions of a body
-//! (the shipped Anny body, and the shared Anny scans when present), bad input, and its use by
-//! matching (library and `elastica match`).
+//! (the shipped Anny body, and the shared Anny scans when present), the candidates, bad input,
+//! and its use by matching (library and `elastica match`), including the elastic selection
+//! among candidates.
 
 use std::path::Path;
 use std::process::Command;
 
+use elastica::config::Config;
 use elastica::error::Error;
 use elastica::mesh::align::RigidMotion;
 use elastica::mesh::generators::capped_cylinder;
@@ -12,7 +14,9 @@ use elastica::mesh::remesh::decimate;
 use elastica::mesh::vec3::{self, Vec3};
 use elastica::mesh::{Mesh, read_mesh, write_mesh};
 use elastica::problem::matching::{FidelityStage, MatchingConfig, match_meshes};
-use elastica::problem::prealign::{Prealign, PrealignOptions, Prealignment, prealign};
+use elastica::problem::prealign::{
+    Prealign, PrealignOptions, Prealignment, prealign, prealign_candidates, rotation_angle_between,
+};
 use elastica::problem::solve::{SolveContext, SolverConfig};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
@@ -122,6 +126,80 @@ fn recovers_a_half_turn() {
     assert_recovers(&found, &truth, 1.0, "half turn");
 }
 
+/// The candidates of a half-turned body: several, by increasing distance, rotations pairwise
+/// more than the separation apart, the first the one [`prealign`] returns (the true motion),
+/// and one candidate only is the best coarse pose refined.
+#[test]
+fn candidates_are_sorted_distinct_and_led_by_prealign() {
+    let source = body(1500);
+    let truth = RigidMotion {
+        rotation: common::rotation([0.2, 0.1, 1.0], 2.5),
+        translation: [0.1, -0.2, 0.05],
+    };
+    let target = moved(&body(1200), &truth, 1.0);
+    let options = PrealignOptions::default();
+    let candidates = prealign_candidates(&source, &target, &options).unwrap();
+    for (k, c) in candidates.iter().enumerate() {
+        eprintln!(
+            "candidate {k}: {:.2}° from the truth, D {:.4e} -> {:.4e}",
+            angle_between(&c.motion.rotation, &truth.rotation),
+            c.distance_before,
+            c.distance_after
+        );
+    }
+    assert!(
+        (2..=options.candidates).contains(&candidates.len()),
+        "{} candidates",
+        candidates.len()
+    );
+    for pair in candidates.windows(2) {
+        assert!(pair[0].distance_after <= pair[1].distance_after);
+    }
+    for (i, a) in candidates.iter().enumerate() {
+        for b in &candidates[i + 1..] {
+            let angle = rotation_angle_between(&a.motion.rotation, &b.motion.rotation);
+            assert!(
+                angle.to_degrees() > options.separation_degrees,
+                "{angle} rad"
+            );
+            assert!(
+                (angle.to_degrees() - angle_between(&a.motion.rotation, &b.motion.rotation)).abs()
+                    < 1e-9
+            );
+        }
+    }
+    let first = prealign(&source, &target, &options).unwrap();
+    let same = |a: &Prealignment, b: &Prealignment| {
+        (
+            a.motion,
+            a.scale,
+            a.distance_before,
+            a.distance_after,
+            a.starts,
+        ) == (
+            b.motion,
+            b.scale,
+            b.distance_before,
+            b.distance_after,
+            b.starts,
+        )
+    };
+    assert!(
+        same(&first, &candidates[0]),
+        "{first:?}\n{:?}",
+        candidates[0]
+    );
+    assert_recovers(&first, &truth, 1.0, "first candidate");
+
+    let one = PrealignOptions {
+        candidates: 1,
+        ..PrealignOptions::default()
+    };
+    let single = prealign_candidates(&source, &target, &one).unwrap();
+    assert_eq!(single.len(), 1);
+    assert_recovers(&single[0], &truth, 1.0, "single candidate");
+}
+
 /// A source already on the target stays there (up to rounding), in both modes.
 #[test]
 fn leaves_an_aligned_source_in_place() {
@@ -185,6 +263,27 @@ fn bad_input_is_an_error() {
     };
     let error = prealign(&good, &good, &bad_sigma).unwrap_err();
     assert!(matches!(error, Error::BadParameter { .. }), "{error}");
+    for bad in [
+        PrealignOptions {
+            candidates: 0,
+            ..PrealignOptions::default()
+        },
+        PrealignOptions {
+            separation_degrees: 200.0,
+            ..PrealignOptions::default()
+        },
+    ] {
+        let error = prealign_candidates(&good, &good, &bad).unwrap_err();
+        assert!(matches!(error, Error::BadParameter { .. }), "{error}");
+    }
+    let bad_config = MatchingConfig {
+        prealign_candidates: 0,
+        ..MatchingConfig::default()
+    };
+    assert!(matches!(
+        bad_config.validate(),
+        Err(Error::BadParameter { .. })
+    ));
     assert!("sideways".parse::<Prealign>().is_err());
 }
 
@@ -200,16 +299,23 @@ fn recorded_motion(value: &Value) -> RigidMotion {
     }
 }
 
-/// Aligns the source grid mesh of each scan `scan_NN` (`NN` in `scans`) to the scan and
-/// compares with the motion recorded in `meta.json`. Skipped when the shared data is absent.
-fn check_scans(scans: &[usize]) {
+/// The shared Anny data's root and its `meta.json`, or `None` (with a note) when absent.
+fn shared_scans() -> Option<(std::path::PathBuf, Value)> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/anny");
     if !root.join("scans").is_dir() {
         eprintln!("skipped: no Anny scans at {}", root.display());
-        return;
+        return None;
     }
-    let meta: Value =
-        serde_json::from_str(&std::fs::read_to_string(root.join("meta.json")).unwrap()).unwrap();
+    let meta = serde_json::from_str(&std::fs::read_to_string(root.join("meta.json")).unwrap());
+    Some((root, meta.unwrap()))
+}
+
+/// Aligns the source grid mesh of each scan `scan_NN` (`NN` in `scans`) to the scan and
+/// compares with the motion recorded in `meta.json`. Skipped when the shared data is absent.
+fn check_scans(scans: &[usize]) {
+    let Some((root, meta)) = shared_scans() else {
+        return;
+    };
     for &n in scans {
         let name = format!("scans/scan_{n:02}.ply");
         let entry = &meta["files"][&name];
@@ -232,6 +338,68 @@ fn recovers_the_motions_of_the_moved_scans() {
 #[test]
 fn keeps_the_unmoved_scans_in_place() {
     check_scans(&[0, 2, 5, 6, 7]);
+}
+
+/// The elastic selection on a body in another pose than its scan (s03 in the T pose against a
+/// moved scan of s03 in a lunge): an upside-down rigid fit (the T pose's arms on the lunge's
+/// spread legs, 163° off) is among the candidates, and the first two (σ, λ) stages run
+/// from each candidate choose one within 35° of the scan's recorded rotation (the T pose and the
+/// lunge differ, so the best fit is not the recorded rotation itself). Only those coarse stages run (two
+/// frames, no time refinement). Skipped when the shared data is absent.
+#[test]
+fn selection_rejects_the_upside_down_candidate() {
+    let Some((root, meta)) = shared_scans() else {
+        return;
+    };
+    let source = read_mesh(root.join("grid/s03_p01.ply")).unwrap();
+    let scan = read_mesh(root.join("scans/scan_03.ply")).unwrap();
+    let truth = recorded_motion(&meta["files"]["scans/scan_03.ply"]["rigid_motion"]);
+    let config = Config::default();
+    let defaults = config.matching();
+    let matching = MatchingConfig {
+        stages: defaults.stages[..2].to_vec(),
+        frames: vec![2],
+        ..defaults
+    };
+    let metric = |mesh: &Mesh| config.metric(&mesh.faces, mesh.n_vertices());
+    let result = match_meshes(&source, &scan, metric, &matching, &SolveContext::default()).unwrap();
+    for c in &result.candidates {
+        eprintln!(
+            "candidate {:.1}° from the truth: objective {:.4} (E {:.4}, D {:.4e}), chosen {}",
+            angle_between(&c.prealignment.motion.rotation, &truth.rotation),
+            c.objective,
+            c.energy,
+            c.fidelity,
+            c.chosen
+        );
+    }
+    assert_eq!(result.candidates.len(), matching.prealign_candidates);
+    assert_eq!(result.candidates.iter().filter(|c| c.chosen).count(), 1);
+    assert!(
+        result
+            .candidates
+            .iter()
+            .any(|c| angle_between(&c.prealignment.motion.rotation, &truth.rotation) > 90.0),
+        "no candidate is upside down: the selection had nothing to reject"
+    );
+    let chosen = result.candidates.iter().find(|c| c.chosen).unwrap();
+    assert_eq!(result.prealignment, Some(chosen.prealignment));
+    let best = result
+        .candidates
+        .iter()
+        .map(|c| c.objective)
+        .fold(f64::INFINITY, f64::min);
+    assert_eq!(chosen.objective, best);
+    let angle = angle_between(&chosen.prealignment.motion.rotation, &truth.rotation);
+    assert!(
+        angle < 35.0,
+        "chosen start {angle:.1}° from the scan's rotation"
+    );
+    assert_eq!(result.reports.len(), 2);
+    assert_eq!(
+        result.frames[0],
+        chosen.prealignment.apply_to_mesh(&source).positions_flat()
+    );
 }
 
 /// Matching pre-aligns: the path starts at the source moved by the reported motion, which
@@ -273,6 +441,32 @@ fn matching_starts_from_the_prealigned_source() {
         result.frames[0],
         found.apply_to_mesh(&source).positions_flat()
     );
+    // A one-stage schedule selects on that stage; the path's reports are the chosen one's.
+    assert!(!result.candidates.is_empty());
+    let chosen: Vec<_> = result.candidates.iter().filter(|c| c.chosen).collect();
+    assert_eq!(chosen.len(), 1);
+    assert_eq!(chosen[0].prealignment, found);
+    assert_eq!(result.reports.len(), 1);
+    assert_eq!(chosen[0].objective, result.reports[0].objective);
+
+    let single = MatchingConfig {
+        prealign_candidates: 1,
+        ..config.clone()
+    };
+    let result = match_meshes(&source, &target, metric, &single, &ctx).unwrap();
+    assert_eq!(result.candidates.len(), 1);
+    assert!(result.candidates[0].chosen);
+    assert!(!result.reports[0].stage.starts_with("candidate"));
+    let rigid = prealign(
+        &source,
+        &target,
+        &PrealignOptions {
+            candidates: 1,
+            ..PrealignOptions::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(result.prealignment.map(|p| p.motion), Some(rigid.motion));
 
     let none = MatchingConfig {
         prealign: Prealign::None,
@@ -280,6 +474,7 @@ fn matching_starts_from_the_prealigned_source() {
     };
     let result = match_meshes(&source, &target, metric, &none, &ctx).unwrap();
     assert!(result.prealignment.is_none());
+    assert!(result.candidates.is_empty());
     assert_eq!(result.frames[0], source.positions_flat());
 }
 
@@ -336,6 +531,11 @@ fn match_command_reports_the_prealignment() {
     assert_eq!(p["scale"].as_f64(), Some(1.0));
     assert!(p["distance_after"].as_f64().unwrap() < p["distance_before"].as_f64().unwrap());
     assert_eq!(report["config"]["matching"]["prealign"], "rigid");
+    let candidates = report["prealignment_candidates"].as_array().unwrap();
+    let chosen: Vec<_> = candidates.iter().filter(|c| c["chosen"] == true).collect();
+    assert_eq!(chosen.len(), 1, "{candidates:?}");
+    assert_eq!(chosen[0]["prealignment"], *p);
+    assert!(chosen[0]["objective"].as_f64().unwrap().is_finite());
     let first = read_mesh(Path::new(&out).join("frame_000.ply")).unwrap();
     let expected = moved(&source, &found, 1.0);
     let worst = first
@@ -348,4 +548,5 @@ fn match_command_reports_the_prealignment() {
 
     let (_, report) = run("none");
     assert!(report["prealignment"].is_null());
+    assert_eq!(report["prealignment_candidates"], serde_json::json!([]));
 }

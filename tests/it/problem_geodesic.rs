@@ -4,13 +4,13 @@
 use std::sync::Arc;
 
 use autodiff::check::{CheckOptions, check};
-use elastica::basis::pca;
 use elastica::energy::Discretization;
 use elastica::energy::h2::{H2Coefficients, H2Metric};
 use elastica::energy::latent::{LatentModel, VertexSpace};
 use elastica::mesh::Mesh;
 use elastica::mesh::align::RigidMotion;
 use elastica::mesh::generators::{Axis, bend, icosphere, twist};
+use elastica::model::basis::pca;
 use elastica::problem::geodesic::{
     GeodesicConfig, Parameterization, RegisteredGeodesic, registered_geodesic,
 };

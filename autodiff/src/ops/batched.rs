@@ -6,94 +6,78 @@
 
 use crate::ops::Op;
 use crate::par::for_rows;
-use crate::tape::{Adjoints, Node};
-use crate::{Scalar, Var};
+use crate::{CustomOp, Scalar, Var, View};
 
+/// Row-wise ops of one operand `a` (and a second `b` for the first three);
+/// the rules are for `y = op(a, b)` in one row.
 #[derive(Clone, Copy, Debug)]
 pub(crate) enum Batched {
-    /// `y_r = Σ_c a_rc b_rc`.
+    /// `y = a · b`; `ā += ȳ b`, `b̄ += ȳ a`.
     RowDot,
-    /// `y_r = a_r × b_r` (3-vectors).
+    /// `y = a × b` (3-vectors); `ā += b × ȳ`, `b̄ += ȳ × a`.
     Cross,
-    /// `y_r = |a_r|`.
+    /// `C = op(A) B` with `op(A)` `p × q` (`A` stored `q × p` when `ta`) and
+    /// `B` `q × r`; `Ā += C̄ Bᵀ` (transposed back when `ta`), `B̄ += op(A)ᵀ C̄`.
+    MatMul {
+        p: usize,
+        q: usize,
+        r: usize,
+        ta: bool,
+    },
+    /// `y = |a|`; `ā += ȳ a / y` (0 at the zero vector).
     RowNorm,
-    /// `C = op(A) op(B)` with `op(A)` `p × q`, `op(B)` `q × r`, `op` = transpose when flagged.
-    MatMul(MatDims),
-    /// `Mᵀ` of a `p × q` matrix.
+    /// `Mᵀ` of a `p × q` matrix; `M̄ += Ȳᵀ`.
     Transpose { p: usize, q: usize },
-    /// `det M` of a 2×2 matrix.
+    /// `det M` of a 2×2 matrix; `M̄ += ȳ cof(M)`.
     Det2,
-    /// `M⁻¹` of a 2×2 matrix.
+    /// `Y = M⁻¹` of a 2×2 matrix; `M̄ −= Yᵀ Ȳ Yᵀ`.
     Inv2,
-    /// `tr M` of a `k × k` matrix.
+    /// `tr M` of a `k × k` matrix; `M̄_ii += ȳ`.
     Trace { k: usize },
 }
 
-/// Shapes of a batched product: `op(A)` is `p × q`, `op(B)` is `q × r`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct MatDims {
-    pub p: usize,
-    pub q: usize,
-    pub r: usize,
-    /// `A` is stored as `q × p` and used transposed.
-    pub ta: bool,
-    /// `B` is stored as `r × q` and used transposed.
-    pub tb: bool,
-}
-
-impl MatDims {
-    /// Storage index of `op(A)(i, l)`.
-    #[inline(always)]
-    fn a(&self, i: usize, l: usize) -> usize {
-        if self.ta {
-            l + i * self.q
-        } else {
-            i + l * self.p
-        }
-    }
-    /// Storage index of `op(B)(l, j)`.
-    #[inline(always)]
-    fn b(&self, l: usize, j: usize) -> usize {
-        if self.tb {
-            j + l * self.r
-        } else {
-            l + j * self.q
-        }
-    }
-}
-
 impl Batched {
-    pub fn name(self) -> &'static str {
+    /// Storage index of `op(A)(i, l)` for [`Batched::MatMul`].
+    #[inline(always)]
+    fn a_at(ta: bool, p: usize, q: usize, i: usize, l: usize) -> usize {
+        if ta { l + i * q } else { i + l * p }
+    }
+
+    /// The output width for operand widths `wa`, `wb`, or what the op expects.
+    fn out_width(self, wa: usize, wb: usize) -> Result<usize, &'static str> {
+        let need = |ok: bool, what| if ok { Ok(()) } else { Err(what) };
         match self {
-            Batched::RowDot => "row_dot",
-            Batched::Cross => "cross",
-            Batched::RowNorm => "row_norm",
-            Batched::MatMul(_) => "batched_matmul",
-            Batched::Transpose { .. } => "batched_transpose",
-            Batched::Det2 => "det2",
-            Batched::Inv2 => "inv2",
-            Batched::Trace { .. } => "trace",
+            Batched::RowDot => need(wa == wb, "rows of equal width").map(|_| 1),
+            Batched::Cross => need(wa == 3 && wb == 3, "3-vectors").map(|_| 3),
+            Batched::MatMul { p, q, r, .. } => {
+                need(wa == p * q && wb == q * r, "widths p·q and q·r").map(|_| p * r)
+            }
+            Batched::RowNorm => Ok(1),
+            Batched::Transpose { p, q } => need(wa == p * q, "width p·q").map(|_| p * q),
+            Batched::Det2 => need(wa == 4, "2x2 matrices (width 4)").map(|_| 1),
+            Batched::Inv2 => need(wa == 4, "2x2 matrices (width 4)").map(|_| 4),
+            Batched::Trace { k } => need(wa == k * k, "k·k").map(|_| 1),
         }
     }
 
-    /// Writes row `r` of the output.
+    /// Writes one row `y` of the output (`b` is empty for one-operand ops).
     #[inline(always)]
     fn forward_row<T: Scalar>(self, a: &[T], b: &[T], y: &mut [T]) {
         match self {
             Batched::RowDot => y[0] = a.iter().zip(b).map(|(&x, &z)| x * z).sum(),
             Batched::Cross => y.copy_from_slice(&cross(a, b)),
-            Batched::RowNorm => y[0] = a.iter().map(|&x| x * x).sum::<T>().sqrt(),
-            Batched::MatMul(d) => {
-                for i in 0..d.p {
-                    for j in 0..d.r {
+            Batched::MatMul { p, q, r, ta } => {
+                for i in 0..p {
+                    for j in 0..r {
                         let mut s = T::zero();
-                        for l in 0..d.q {
-                            s += a[d.a(i, l)] * b[d.b(l, j)];
+                        for l in 0..q {
+                            s += a[Self::a_at(ta, p, q, i, l)] * b[l + j * q];
                         }
-                        y[i + j * d.p] = s;
+                        y[i + j * p] = s;
                     }
                 }
             }
+            Batched::RowNorm => y[0] = a.iter().map(|&x| x * x).sum::<T>().sqrt(),
             Batched::Transpose { p, q } => {
                 for i in 0..p {
                     for j in 0..q {
@@ -104,77 +88,70 @@ impl Batched {
             Batched::Det2 => y[0] = a[0] * a[3] - a[2] * a[1],
             Batched::Inv2 => {
                 let inv = (a[0] * a[3] - a[2] * a[1]).recip();
-                y[0] = a[3] * inv;
-                y[1] = -a[1] * inv;
-                y[2] = -a[2] * inv;
-                y[3] = a[0] * inv;
+                y.copy_from_slice(&[a[3] * inv, -a[1] * inv, -a[2] * inv, a[0] * inv]);
             }
             Batched::Trace { k } => y[0] = (0..k).map(|i| a[i + i * k]).sum(),
         }
     }
 
-    /// Adds the row-`r` contributions to the adjoints `ga` (and `gb` for binary ops).
+    /// Adds one row's contributions to `ga` (operand 0) or `gb` (operand 1).
     #[inline(always)]
     fn backward_row<T: Scalar>(
         self,
-        a: &[T],
-        b: &[T],
-        y: &[T],
-        g: &[T],
+        (a, b, y, g): (&[T], &[T], &[T], &[T]),
         ga: Option<&mut [T]>,
         gb: Option<&mut [T]>,
     ) {
+        let add = |gx: &mut [T], c: &[T]| gx.iter_mut().zip(c).for_each(|(x, &z)| *x += z);
+        let scaled =
+            |gx: &mut [T], s: T, c: &[T]| gx.iter_mut().zip(c).for_each(|(x, &z)| *x += s * z);
         match self {
             Batched::RowDot => {
                 if let Some(ga) = ga {
-                    ga.iter_mut().zip(b).for_each(|(x, &z)| *x += g[0] * z);
+                    scaled(ga, g[0], b);
                 }
                 if let Some(gb) = gb {
-                    gb.iter_mut().zip(a).for_each(|(x, &z)| *x += g[0] * z);
+                    scaled(gb, g[0], a);
                 }
             }
             Batched::Cross => {
-                // d(a×b)·g = da·(b×g) + db·(g×a)
                 if let Some(ga) = ga {
-                    let c = cross(b, g);
-                    ga.iter_mut().zip(c).for_each(|(x, z)| *x += z);
+                    add(ga, &cross(b, g));
                 }
                 if let Some(gb) = gb {
-                    let c = cross(g, a);
-                    gb.iter_mut().zip(c).for_each(|(x, z)| *x += z);
+                    add(gb, &cross(g, a));
+                }
+            }
+            Batched::MatMul { p, q, r, ta } => {
+                let at = |i, l| Self::a_at(ta, p, q, i, l);
+                if let Some(ga) = ga {
+                    for i in 0..p {
+                        for l in 0..q {
+                            let mut s = T::zero();
+                            for j in 0..r {
+                                s += g[i + j * p] * b[l + j * q];
+                            }
+                            ga[at(i, l)] += s;
+                        }
+                    }
+                }
+                if let Some(gb) = gb {
+                    for l in 0..q {
+                        for j in 0..r {
+                            let mut s = T::zero();
+                            for i in 0..p {
+                                s += a[at(i, l)] * g[i + j * p];
+                            }
+                            gb[l + j * q] += s;
+                        }
+                    }
                 }
             }
             Batched::RowNorm => {
                 if let Some(ga) = ga
                     && y[0] > T::zero()
                 {
-                    let s = g[0] / y[0];
-                    ga.iter_mut().zip(a).for_each(|(x, &z)| *x += s * z);
-                }
-            }
-            Batched::MatMul(d) => {
-                // gA(i,l) += Σ_j gC(i,j) B(l,j); gB(l,j) += Σ_i A(i,l) gC(i,j)
-                if let Some(ga) = ga {
-                    for i in 0..d.p {
-                        for l in 0..d.q {
-                            let mut s = T::zero();
-                            for j in 0..d.r {
-                                s += g[i + j * d.p] * b[d.b(l, j)];
-                            }
-                            ga[d.a(i, l)] += s;
-                        }
-                    }
-                }
-                if let Some(gb) = gb {
-                    for l in 0..d.q {
-                        for j in 0..d.r {
-                            let mut s = T::zero();
-                            for i in 0..d.p {
-                                s += a[d.a(i, l)] * g[i + j * d.p];
-                            }
-                            gb[d.b(l, j)] += s;
-                        }
-                    }
+                    scaled(ga, g[0] / y[0], a);
                 }
             }
             Batched::Transpose { p, q } => {
@@ -195,11 +172,10 @@ impl Batched {
                 }
             }
             Batched::Inv2 => {
-                // Y = M⁻¹: gM = −Yᵀ gY Yᵀ
                 if let Some(ga) = ga {
                     let (y00, y10, y01, y11) = (y[0], y[1], y[2], y[3]);
                     let (g00, g10, g01, g11) = (g[0], g[1], g[2], g[3]);
-                    // W = gY Yᵀ
+                    // W = Ȳ Yᵀ
                     let w00 = g00 * y00 + g01 * y01;
                     let w10 = g10 * y00 + g11 * y01;
                     let w01 = g00 * y10 + g01 * y11;
@@ -213,68 +189,9 @@ impl Batched {
             }
             Batched::Trace { k } => {
                 if let Some(ga) = ga {
-                    for i in 0..k {
-                        ga[i + i * k] += g[0];
-                    }
+                    (0..k).for_each(|i| ga[i + i * k] += g[0]);
                 }
             }
-        }
-    }
-
-    pub fn backward<T: Scalar>(
-        self,
-        nodes: &[Node<T>],
-        out: usize,
-        a: usize,
-        b: usize,
-        g: &[T],
-        adj: &mut Adjoints<'_, T>,
-    ) {
-        let (wa, wb, wy) = (nodes[a].cols, nodes[b].cols, nodes[out].cols);
-        let (av, bv, yv) = (&nodes[a].value, &nodes[b].value, &nodes[out].value);
-        let rows = |r: usize| {
-            (
-                &av[r * wa..(r + 1) * wa],
-                &bv[r * wb..(r + 1) * wb],
-                &yv[r * wy..(r + 1) * wy],
-                &g[r * wy..(r + 1) * wy],
-            )
-        };
-        // One parallel pass per operand (they may be the same node).
-        if let Some(ga) = adj.get(a) {
-            for_rows(ga, wa, |r, ga_r| {
-                let (x, z, y, gr) = rows(r);
-                self.backward_row(x, z, y, gr, Some(ga_r), None);
-            });
-        }
-        if self.is_binary()
-            && let Some(gb) = adj.get(b)
-        {
-            for_rows(gb, wb, |r, gb_r| {
-                let (x, z, y, gr) = rows(r);
-                self.backward_row(x, z, y, gr, None, Some(gb_r));
-            });
-        }
-    }
-
-    fn is_binary(self) -> bool {
-        matches!(self, Batched::RowDot | Batched::Cross | Batched::MatMul(_))
-    }
-
-    /// Checks operand widths and returns the output width.
-    fn out_width(self, wa: usize, wb: usize) -> Result<usize, String> {
-        let need = |ok: bool, what: &str| if ok { Ok(()) } else { Err(what.to_string()) };
-        match self {
-            Batched::RowDot => need(wa == wb, "rows of equal width").map(|_| 1),
-            Batched::Cross => need(wa == 3 && wb == 3, "3-vectors").map(|_| 3),
-            Batched::RowNorm => Ok(1),
-            Batched::MatMul(d) => {
-                need(wa == d.p * d.q && wb == d.q * d.r, "widths p·q and q·r").map(|_| d.p * d.r)
-            }
-            Batched::Transpose { p, q } => need(wa == p * q, "width p·q").map(|_| p * q),
-            Batched::Det2 => need(wa == 4, "2x2 matrices (width 4)").map(|_| 1),
-            Batched::Inv2 => need(wa == 4, "2x2 matrices (width 4)").map(|_| 4),
-            Batched::Trace { k } => need(wa == k * k, "k·k").map(|_| 1),
         }
     }
 }
@@ -288,91 +205,111 @@ fn cross<T: Scalar>(a: &[T], b: &[T]) -> [T; 3] {
     ]
 }
 
-impl<'t, T: Scalar> Var<'t, T> {
-    fn batched(self, op: Batched, other: Var<'t, T>) -> Var<'t, T> {
-        self.same_tape(&other, op.name());
-        let ((ra, wa), (rb, wb)) = (self.shape(), other.shape());
-        let wy = match op.out_width(wa, wb) {
-            Ok(w) if ra == rb => w,
-            Ok(_) => panic!(
-                "{}: operands {ra}x{wa} and {rb}x{wb} have different row counts",
-                op.name()
-            ),
-            Err(what) => panic!(
-                "{}: operands {ra}x{wa} and {rb}x{wb}: expected {what}",
-                op.name()
-            ),
-        };
-        let (a, b) = (self.id, other.id);
-        let grad = {
-            let inner = self.tape.inner();
-            inner.needs_grad[a] || (op.is_binary() && inner.needs_grad[b])
-        };
-        self.tape
-            .push(ra, wy, Op::Batched(op, a, b), grad, |nodes, out| {
-                let (av, bv) = (&nodes[a].value, &nodes[b].value);
-                for_rows(out, wy, |r, y| {
-                    op.forward_row(&av[r * wa..(r + 1) * wa], &bv[r * wb..(r + 1) * wb], y)
-                });
-            })
+/// Row `r` of operand `k` (empty when there is none).
+#[inline(always)]
+fn row<'a, T>(x: &[View<'a, T>], k: usize, r: usize) -> &'a [T] {
+    x.get(k).map_or(&[], |v| v.row(r))
+}
+
+impl<T: Scalar> CustomOp<T> for Batched {
+    fn name(&self) -> &'static str {
+        match self {
+            Batched::RowDot => "row_dot",
+            Batched::Cross => "cross",
+            Batched::MatMul { ta: false, .. } => "mat_mul",
+            Batched::MatMul { ta: true, .. } => "mat_tmul",
+            Batched::RowNorm => "row_norm",
+            Batched::Transpose { .. } => "batched_transpose",
+            Batched::Det2 => "det2",
+            Batched::Inv2 => "inv2",
+            Batched::Trace { .. } => "trace",
+        }
     }
 
+    fn output_shape(&self, s: &[(usize, usize)]) -> (usize, usize) {
+        let ((ra, wa), (rb, wb)) = (s[0], *s.get(1).unwrap_or(&s[0]));
+        let name = CustomOp::<T>::name(self);
+        match self.out_width(wa, wb) {
+            Ok(w) if ra == rb => (ra, w),
+            Ok(_) => panic!("{name}: operands {ra}x{wa} and {rb}x{wb} have different row counts"),
+            Err(what) => panic!("{name}: operands {ra}x{wa} and {rb}x{wb}: expected {what}"),
+        }
+    }
+
+    fn forward(&self, x: &[View<'_, T>], out: &mut [T], _: &mut Vec<T>) {
+        let w = out.len() / x[0].rows.max(1);
+        for_rows(out, w, |r, y| {
+            self.forward_row(row(x, 0, r), row(x, 1, r), y)
+        });
+    }
+
+    fn backward(
+        &self,
+        x: &[View<'_, T>],
+        y: &[T],
+        _: &[T],
+        g: &[T],
+        grads: &mut [Option<&mut [T]>],
+    ) {
+        let w = y.len() / x[0].rows.max(1);
+        let rows = |r: usize| {
+            let out = r * w..(r + 1) * w;
+            (row(x, 0, r), row(x, 1, r), &y[out.clone()], &g[out])
+        };
+        // One parallel pass per operand.
+        for (k, gk) in grads.iter_mut().enumerate() {
+            if let Some(gk) = gk.as_deref_mut() {
+                for_rows(gk, x[k].cols, |r, gr| {
+                    let (ga, gb) = if k == 0 {
+                        (Some(gr), None)
+                    } else {
+                        (None, Some(gr))
+                    };
+                    self.backward_row(rows(r), ga, gb);
+                });
+            }
+        }
+    }
+}
+
+impl<'t, T: Scalar> Var<'t, T> {
+    fn batched(op: Batched, inputs: &[Self]) -> Self {
+        inputs[0].tape.record(Op::Batched(op), inputs)
+    }
     /// Row-wise dot products `y_r = a_r · b_r` → rows×1.
     pub fn row_dot(self, other: Self) -> Self {
-        self.batched(Batched::RowDot, other)
+        Self::batched(Batched::RowDot, &[self, other])
     }
     /// Row-wise cross products of 3-vectors → rows×3.
     pub fn cross(self, other: Self) -> Self {
-        self.batched(Batched::Cross, other)
-    }
-    /// Row-wise Euclidean norms → rows×1 (derivative 0 at the zero vector).
-    pub fn row_norm(self) -> Self {
-        self.batched(Batched::RowNorm, self)
-    }
-    /// Row-wise products `op(A) op(B)` of small column-major matrices; see [`MatDims`].
-    pub fn batched_matmul(self, other: Self, dims: MatDims) -> Self {
-        self.batched(Batched::MatMul(dims), other)
+        Self::batched(Batched::Cross, &[self, other])
     }
     /// Row-wise `A B` with `A` `p × q` and `B` `q × r`.
     pub fn mat_mul(self, other: Self, p: usize, q: usize, r: usize) -> Self {
-        self.batched_matmul(
-            other,
-            MatDims {
-                p,
-                q,
-                r,
-                ta: false,
-                tb: false,
-            },
-        )
+        Self::batched(Batched::MatMul { p, q, r, ta: false }, &[self, other])
     }
     /// Row-wise `Aᵀ B` with `A` stored `q × p` and `B` `q × r`.
     pub fn mat_tmul(self, other: Self, p: usize, q: usize, r: usize) -> Self {
-        self.batched_matmul(
-            other,
-            MatDims {
-                p,
-                q,
-                r,
-                ta: true,
-                tb: false,
-            },
-        )
+        Self::batched(Batched::MatMul { p, q, r, ta: true }, &[self, other])
+    }
+    /// Row-wise Euclidean norms → rows×1 (derivative 0 at the zero vector).
+    pub fn row_norm(self) -> Self {
+        Self::batched(Batched::RowNorm, &[self])
     }
     /// Row-wise transposes of `p × q` matrices.
     pub fn mat_transpose(self, p: usize, q: usize) -> Self {
-        self.batched(Batched::Transpose { p, q }, self)
+        Self::batched(Batched::Transpose { p, q }, &[self])
     }
     /// Row-wise determinants of 2×2 matrices → rows×1.
     pub fn det2(self) -> Self {
-        self.batched(Batched::Det2, self)
+        Self::batched(Batched::Det2, &[self])
     }
     /// Row-wise inverses of 2×2 matrices.
     pub fn inv2(self) -> Self {
-        self.batched(Batched::Inv2, self)
+        Self::batched(Batched::Inv2, &[self])
     }
     /// Row-wise traces of `k × k` matrices → rows×1.
     pub fn trace(self, k: usize) -> Self {
-        self.batched(Batched::Trace { k }, self)
+        Self::batched(Batched::Trace { k }, &[self])
     }
 }

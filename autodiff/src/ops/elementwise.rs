@@ -1,18 +1,22 @@
 //! Elementwise arithmetic with 2-D broadcasting (a dimension of size 1
-//! stretches to the other operand's), unary functions and constant scalars.
+//! stretches to the other operand's) and elementwise functions of one argument.
 
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
 use crate::ops::Op;
-use crate::par::for_rows;
-use crate::tape::{Adjoints, Node};
-use crate::{Scalar, Var};
+use crate::par::{for_rows, for_rows2};
+use crate::{CustomOp, Scalar, Var, View};
 
+/// `x ∘ y` with broadcasting; the rules below are for `z = x ∘ y`.
 #[derive(Clone, Copy, Debug)]
 pub(crate) enum Binary {
+    /// `x̄ += z̄`, `ȳ += z̄`.
     Add,
+    /// `x̄ += z̄`, `ȳ −= z̄`.
     Sub,
+    /// `x̄ += z̄ y`, `ȳ += z̄ x`.
     Mul,
+    /// `x̄ += z̄ / y`, `ȳ −= z̄ x / y²`.
     Div,
 }
 
@@ -24,10 +28,10 @@ struct Bcast {
 }
 
 impl Bcast {
-    fn of(shape: (usize, usize)) -> Self {
+    fn of<T>(x: &View<'_, T>) -> Self {
         Bcast {
-            row_stride: if shape.0 == 1 { 0 } else { shape.1 },
-            col_stride: usize::from(shape.1 != 1),
+            row_stride: if x.rows == 1 { 0 } else { x.cols },
+            col_stride: usize::from(x.cols != 1),
         }
     }
     #[inline(always)]
@@ -37,14 +41,10 @@ impl Bcast {
 }
 
 fn broadcast_shape(op: &str, a: (usize, usize), b: (usize, usize)) -> (usize, usize) {
-    let dim = |x: usize, y: usize| {
-        if x == y || y == 1 {
-            Some(x)
-        } else if x == 1 {
-            Some(y)
-        } else {
-            None
-        }
+    let dim = |x: usize, y: usize| match (x, y) {
+        _ if x == y || y == 1 => Some(x),
+        (1, _) => Some(y),
+        _ => None,
     };
     match (dim(a.0, b.0), dim(a.1, b.1)) {
         (Some(r), Some(c)) => (r, c),
@@ -55,32 +55,32 @@ fn broadcast_shape(op: &str, a: (usize, usize), b: (usize, usize)) -> (usize, us
     }
 }
 
-/// Adds `contrib(r, c)` for every output element `(r, c)` into the adjoint `ga`
-/// of an operand of shape `shape` broadcast to `out` (parallel when not broadcast).
+/// Adds `contrib(r, c)` for every output element `(r, c)` (output `rows × cols`)
+/// into the adjoint `gx` of the operand `x` (parallel when not broadcast).
 fn accumulate<T: Scalar>(
-    ga: &mut [T],
-    shape: (usize, usize),
-    out: (usize, usize),
+    gx: &mut [T],
+    x: &View<'_, T>,
+    (rows, cols): (usize, usize),
     contrib: impl Fn(usize, usize) -> T + Sync + Send,
 ) {
-    if shape == out {
-        for_rows(ga, out.1, |r, row| {
-            for (c, x) in row.iter_mut().enumerate() {
-                *x += contrib(r, c);
+    if x.shape() == (rows, cols) {
+        for_rows(gx, cols, |r, row| {
+            for (c, v) in row.iter_mut().enumerate() {
+                *v += contrib(r, c);
             }
         });
     } else {
-        let map = Bcast::of(shape);
-        for r in 0..out.0 {
-            for c in 0..out.1 {
-                ga[map.at(r, c)] += contrib(r, c);
+        let map = Bcast::of(x);
+        for r in 0..rows {
+            for c in 0..cols {
+                gx[map.at(r, c)] += contrib(r, c);
             }
         }
     }
 }
 
-impl Binary {
-    pub fn name(self) -> &'static str {
+impl<T: Scalar> CustomOp<T> for Binary {
+    fn name(&self) -> &'static str {
         match self {
             Binary::Add => "add",
             Binary::Sub => "sub",
@@ -89,59 +89,65 @@ impl Binary {
         }
     }
 
-    #[inline(always)]
-    fn apply<T: Scalar>(self, x: T, y: T) -> T {
-        match self {
-            Binary::Add => x + y,
-            Binary::Sub => x - y,
-            Binary::Mul => x * y,
-            Binary::Div => x / y,
-        }
+    fn output_shape(&self, s: &[(usize, usize)]) -> (usize, usize) {
+        broadcast_shape(CustomOp::<T>::name(self), s[0], s[1])
     }
 
-    pub fn backward<T: Scalar>(
-        self,
-        nodes: &[Node<T>],
-        out: usize,
-        a: usize,
-        b: usize,
+    fn forward(&self, x: &[View<'_, T>], out: &mut [T], _: &mut Vec<T>) {
+        let (a, b) = (x[0], x[1]);
+        let (ma, mb) = (Bcast::of(&a), Bcast::of(&b));
+        let cols = broadcast_shape("", a.shape(), b.shape()).1;
+        for_rows(out, cols, |r, row| {
+            for (c, o) in row.iter_mut().enumerate() {
+                let (p, q) = (a.data[ma.at(r, c)], b.data[mb.at(r, c)]);
+                *o = match self {
+                    Binary::Add => p + q,
+                    Binary::Sub => p - q,
+                    Binary::Mul => p * q,
+                    Binary::Div => p / q,
+                };
+            }
+        });
+    }
+
+    fn backward(
+        &self,
+        x: &[View<'_, T>],
+        _: &[T],
+        _: &[T],
         g: &[T],
-        adj: &mut Adjoints<'_, T>,
+        grads: &mut [Option<&mut [T]>],
     ) {
-        let oshape = nodes[out].shape();
-        let (na, nb) = (&nodes[a], &nodes[b]);
-        let (ma, mb) = (Bcast::of(na.shape()), Bcast::of(nb.shape()));
-        let (av, bv) = (&na.value, &nb.value);
-        let w = oshape.1;
-        let go = |r: usize, c: usize| g[r * w + c];
-        if let Some(ga) = adj.get(a) {
+        let (a, b) = (x[0], x[1]);
+        let (ma, mb) = (Bcast::of(&a), Bcast::of(&b));
+        let shape = broadcast_shape("", a.shape(), b.shape());
+        let go = |r: usize, c: usize| g[r * shape.1 + c];
+        let (av, bv) = (|r, c| a.data[ma.at(r, c)], |r, c| b.data[mb.at(r, c)]);
+        if let Some(ga) = grads[0].as_deref_mut() {
             match self {
-                Binary::Add | Binary::Sub => accumulate(ga, na.shape(), oshape, go),
-                Binary::Mul => {
-                    accumulate(ga, na.shape(), oshape, |r, c| go(r, c) * bv[mb.at(r, c)])
-                }
-                Binary::Div => {
-                    accumulate(ga, na.shape(), oshape, |r, c| go(r, c) / bv[mb.at(r, c)])
-                }
+                Binary::Add | Binary::Sub => accumulate(ga, &a, shape, go),
+                Binary::Mul => accumulate(ga, &a, shape, |r, c| go(r, c) * bv(r, c)),
+                Binary::Div => accumulate(ga, &a, shape, |r, c| go(r, c) / bv(r, c)),
             }
         }
-        if let Some(gb) = adj.get(b) {
+        if let Some(gb) = grads[1].as_deref_mut() {
             match self {
-                Binary::Add => accumulate(gb, nb.shape(), oshape, go),
-                Binary::Sub => accumulate(gb, nb.shape(), oshape, |r, c| -go(r, c)),
-                Binary::Mul => {
-                    accumulate(gb, nb.shape(), oshape, |r, c| go(r, c) * av[ma.at(r, c)])
-                }
-                Binary::Div => accumulate(gb, nb.shape(), oshape, |r, c| {
-                    let y = bv[mb.at(r, c)];
-                    -go(r, c) * av[ma.at(r, c)] / (y * y)
+                Binary::Add => accumulate(gb, &b, shape, go),
+                Binary::Sub => accumulate(gb, &b, shape, |r, c| -go(r, c)),
+                Binary::Mul => accumulate(gb, &b, shape, |r, c| go(r, c) * av(r, c)),
+                Binary::Div => accumulate(gb, &b, shape, |r, c| {
+                    let y = bv(r, c);
+                    -go(r, c) * av(r, c) / (y * y)
                 }),
             }
         }
     }
 }
 
-/// Elementwise functions of one argument; constants are `f64`.
+/// Elementwise functions of one argument (constants are `f64`), each given as
+/// a scalar op by its value and derivative ([`Unary::eval`]): the forward pass
+/// keeps `f′(x)` (when the output needs a gradient) and the backward rule of
+/// every one of them is `x̄ += ȳ · f′(x)`.
 #[derive(Clone, Copy, Debug)]
 pub(crate) enum Unary {
     Neg,
@@ -160,11 +166,57 @@ pub(crate) enum Unary {
     Sin,
     Cos,
     Acos,
-    Tanh,
 }
 
 impl Unary {
-    pub fn name(self) -> &'static str {
+    /// `(f(x), f′(x))`.
+    #[inline(always)]
+    fn eval<T: Scalar>(self, x: T) -> (T, T) {
+        let (zero, one) = (T::zero(), T::one());
+        match self {
+            Unary::Neg => (-x, -one),
+            Unary::Exp => {
+                let y = x.exp();
+                (y, y)
+            }
+            Unary::Ln => (x.ln(), x.recip()),
+            Unary::Sqrt => {
+                let y = x.sqrt();
+                (y, T::cst(0.5) / y)
+            }
+            // derivative 0 at 0
+            Unary::Abs => (
+                x.abs(),
+                if x > zero {
+                    one
+                } else if x < zero {
+                    -one
+                } else {
+                    zero
+                },
+            ),
+            Unary::Powi(0) => (x.powi(0), zero),
+            Unary::Powi(n) => (x.powi(n), T::cst(n.into()) * x.powi(n - 1)),
+            // derivative 1 where x ≥ m
+            Unary::ClampMin(m) => match T::cst(m) {
+                m if x < m => (m, zero),
+                _ => (x, one),
+            },
+            Unary::Scale(c) => (x * T::cst(c), T::cst(c)),
+            Unary::AddConst(c) => (x + T::cst(c), one),
+            Unary::Recip => {
+                let y = x.recip();
+                (y, -y * y)
+            }
+            Unary::Sin => (x.sin(), x.cos()),
+            Unary::Cos => (x.cos(), -x.sin()),
+            Unary::Acos => (x.acos(), -(one - x * x).sqrt().recip()),
+        }
+    }
+}
+
+impl<T: Scalar> CustomOp<T> for Unary {
+    fn name(&self) -> &'static str {
         match self {
             Unary::Neg => "neg",
             Unary::Exp => "exp",
@@ -179,84 +231,45 @@ impl Unary {
             Unary::Sin => "sin",
             Unary::Cos => "cos",
             Unary::Acos => "acos",
-            Unary::Tanh => "tanh",
         }
     }
 
-    #[inline(always)]
-    fn apply<T: Scalar>(self, x: T) -> T {
-        match self {
-            Unary::Neg => -x,
-            Unary::Exp => x.exp(),
-            Unary::Ln => x.ln(),
-            Unary::Sqrt => x.sqrt(),
-            Unary::Abs => x.abs(),
-            Unary::Powi(n) => x.powi(n),
-            Unary::ClampMin(m) => {
-                let m = T::cst(m);
-                if x < m { m } else { x }
-            }
-            Unary::Scale(c) => x * T::cst(c),
-            Unary::AddConst(c) => x + T::cst(c),
-            Unary::Recip => x.recip(),
-            Unary::Sin => x.sin(),
-            Unary::Cos => x.cos(),
-            Unary::Acos => x.acos(),
-            Unary::Tanh => x.tanh(),
-        }
+    fn output_shape(&self, s: &[(usize, usize)]) -> (usize, usize) {
+        s[0]
     }
 
-    /// `f'(x)` given `x` and `y = f(x)`.
-    #[inline(always)]
-    fn derivative<T: Scalar>(self, x: T, y: T) -> T {
-        match self {
-            Unary::Neg => -T::one(),
-            Unary::Exp => y,
-            Unary::Ln => x.recip(),
-            Unary::Sqrt => T::cst(0.5) / y,
-            Unary::Abs => {
-                if x > T::zero() {
-                    T::one()
-                } else if x < T::zero() {
-                    -T::one()
-                } else {
-                    T::zero()
+    /// `saved` comes from the tape with the output's length when a gradient is
+    /// needed (it receives `f′(x)`), empty otherwise.
+    fn forward(&self, x: &[View<'_, T>], out: &mut [T], saved: &mut Vec<T>) {
+        let (x, w) = (x[0].data, x[0].cols);
+        if saved.is_empty() {
+            for_rows(out, w, |r, row| {
+                for (c, y) in row.iter_mut().enumerate() {
+                    *y = self.eval(x[r * w + c]).0;
                 }
-            }
-            Unary::Powi(0) => T::zero(),
-            Unary::Powi(n) => T::cst(n as f64) * x.powi(n - 1),
-            Unary::ClampMin(m) => {
-                if x < T::cst(m) {
-                    T::zero()
-                } else {
-                    T::one()
+            });
+        } else {
+            for_rows2(out, saved, w, |r, row, ders| {
+                for (c, (y, d)) in row.iter_mut().zip(ders).enumerate() {
+                    (*y, *d) = self.eval(x[r * w + c]);
                 }
-            }
-            Unary::Scale(c) => T::cst(c),
-            Unary::AddConst(_) => T::one(),
-            Unary::Recip => -y * y,
-            Unary::Sin => x.cos(),
-            Unary::Cos => -x.sin(),
-            Unary::Acos => -(T::one() - x * x).sqrt().recip(),
-            Unary::Tanh => T::one() - y * y,
+            });
         }
     }
 
-    pub fn backward<T: Scalar>(
-        self,
-        nodes: &[Node<T>],
-        out: usize,
-        a: usize,
+    fn backward(
+        &self,
+        x: &[View<'_, T>],
+        _: &[T],
+        d: &[T],
         g: &[T],
-        adj: &mut Adjoints<'_, T>,
+        grads: &mut [Option<&mut [T]>],
     ) {
-        let (xv, yv) = (&nodes[a].value, &nodes[out].value);
-        let w = nodes[out].cols;
-        if let Some(ga) = adj.get(a) {
-            for_rows(ga, w, |r, row| {
-                for (c, x) in row.iter_mut().enumerate() {
-                    let i = r * w + c;
-                    *x += g[i] * self.derivative(xv[i], yv[i]);
+        let w = x[0].cols;
+        if let Some(gx) = grads[0].as_deref_mut() {
+            for_rows(gx, w, |r, row| {
+                for (c, v) in row.iter_mut().enumerate() {
+                    *v += g[r * w + c] * d[r * w + c];
                 }
             });
         }
@@ -264,42 +277,12 @@ impl Unary {
 }
 
 impl<'t, T: Scalar> Var<'t, T> {
-    fn binary(self, op: Binary, other: Var<'t, T>) -> Var<'t, T> {
-        self.same_tape(&other, op.name());
-        let (sa, sb) = (self.shape(), other.shape());
-        let (rows, cols) = broadcast_shape(op.name(), sa, sb);
-        let (ma, mb) = (Bcast::of(sa), Bcast::of(sb));
-        let (a, b) = (self.id, other.id);
-        let grad = {
-            let inner = self.tape.inner();
-            inner.needs_grad[a] || inner.needs_grad[b]
-        };
-        self.tape
-            .push(rows, cols, Op::Binary(op, a, b), grad, |nodes, out| {
-                let (av, bv) = (&nodes[a].value, &nodes[b].value);
-                for_rows(out, cols, |r, row| {
-                    for (c, o) in row.iter_mut().enumerate() {
-                        *o = op.apply(av[ma.at(r, c)], bv[mb.at(r, c)]);
-                    }
-                });
-            })
+    fn binary(self, op: Binary, other: Self) -> Self {
+        self.tape.record(Op::Binary(op), &[self, other])
     }
-
-    pub(crate) fn unary(self, op: Unary) -> Var<'t, T> {
-        let (rows, cols) = self.shape();
-        let a = self.id;
-        let grad = self.tape.inner().needs_grad[a];
-        self.tape
-            .push(rows, cols, Op::Unary(op, a), grad, |nodes, out| {
-                let av = &nodes[a].value;
-                for_rows(out, cols, |r, row| {
-                    for (c, o) in row.iter_mut().enumerate() {
-                        *o = op.apply(av[r * cols + c]);
-                    }
-                });
-            })
+    fn unary(self, op: Unary) -> Self {
+        self.tape.record(Op::Unary(op), &[self])
     }
-
     /// `eˣ` elementwise.
     pub fn exp(self) -> Self {
         self.unary(Unary::Exp)
@@ -350,43 +333,29 @@ impl<'t, T: Scalar> Var<'t, T> {
     pub fn acos(self) -> Self {
         self.unary(Unary::Acos)
     }
-    pub fn tanh(self) -> Self {
-        self.unary(Unary::Tanh)
-    }
 }
 
-macro_rules! binary_operator {
-    ($trait:ident, $method:ident, $op:expr) => {
-        impl<'t, T: Scalar> $trait for Var<'t, T> {
+macro_rules! operator {
+    ($trait:ident, $method:ident, $rhs:ty, |$x:ident, $y:ident| $body:expr) => {
+        impl<'t, T: Scalar> $trait<$rhs> for Var<'t, T> {
             type Output = Var<'t, T>;
-            fn $method(self, rhs: Var<'t, T>) -> Var<'t, T> {
-                self.binary($op, rhs)
+            fn $method(self, $y: $rhs) -> Var<'t, T> {
+                let $x = self;
+                $body
             }
         }
     };
 }
-binary_operator!(Add, add, Binary::Add);
-binary_operator!(Sub, sub, Binary::Sub);
-binary_operator!(Mul, mul, Binary::Mul);
-binary_operator!(Div, div, Binary::Div);
+operator!(Add, add, Var<'t, T>, |x, y| x.binary(Binary::Add, y));
+operator!(Sub, sub, Var<'t, T>, |x, y| x.binary(Binary::Sub, y));
+operator!(Mul, mul, Var<'t, T>, |x, y| x.binary(Binary::Mul, y));
+operator!(Div, div, Var<'t, T>, |x, y| x.binary(Binary::Div, y));
+operator!(Mul, mul, f64, |x, c| x.scale(c));
+operator!(Add, add, f64, |x, c| x.add_scalar(c));
 
 impl<'t, T: Scalar> Neg for Var<'t, T> {
     type Output = Var<'t, T>;
     fn neg(self) -> Var<'t, T> {
         self.unary(Unary::Neg)
-    }
-}
-
-impl<'t, T: Scalar> Mul<f64> for Var<'t, T> {
-    type Output = Var<'t, T>;
-    fn mul(self, c: f64) -> Var<'t, T> {
-        self.scale(c)
-    }
-}
-
-impl<'t, T: Scalar> Add<f64> for Var<'t, T> {
-    type Output = Var<'t, T>;
-    fn add(self, c: f64) -> Var<'t, T> {
-        self.add_scalar(c)
     }
 }

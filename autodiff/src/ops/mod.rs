@@ -1,74 +1,43 @@
-//! The built-in operations. Each submodule adds methods to [`Var`](crate::Var)
-//! (forward, evaluated eagerly) and implements its vector-Jacobian products.
+//! The built-in operations, grouped by kind. Each group is an enum that
+//! implements [`CustomOp`] — output shape, forward pass, vector-Jacobian
+//! product — like any user-defined op, so there is one VJP signature and the
+//! table from an op to its backward rule is the group's `backward` match.
+//! Adding a primitive is a variant plus its rows; an elementwise function is
+//! one row of [`elementwise::Unary::eval`] (value and derivative).
+//!
+//! Each submodule also adds the methods of [`Var`](crate::Var) that record its ops.
 
 pub(crate) mod batched;
 pub(crate) mod elementwise;
-pub(crate) mod index;
 pub(crate) mod linear;
-pub(crate) mod reduce;
 
 use std::sync::Arc;
 
-use crate::Scalar;
-use crate::custom::CustomOp;
-use crate::tape::{Adjoints, Node};
+use crate::{CustomOp, Scalar};
 
-pub use linear::{CsrMatrix, DenseMatrix};
+pub use linear::DenseMatrix;
 
-/// One recorded operation and the ids of its inputs.
+/// What produced a node.
 pub(crate) enum Op<T> {
-    Input,
-    Constant,
-    Binary(elementwise::Binary, usize, usize),
-    Unary(elementwise::Unary, usize),
-    Reduce(reduce::Reduce, usize),
-    Index(index::Index, usize),
-    Concat(index::Axis, Vec<usize>),
-    Linear(linear::Linear, usize),
-    Batched(batched::Batched, usize, usize),
-    Custom(Arc<dyn CustomOp<T>>, Vec<usize>),
+    /// An input variable or a constant.
+    Leaf,
+    Binary(elementwise::Binary),
+    Unary(elementwise::Unary),
+    Linear(linear::Linear),
+    Batched(batched::Batched),
+    Custom(Arc<dyn CustomOp<T>>),
 }
 
 impl<T: Scalar> Op<T> {
-    pub fn name(&self) -> &'static str {
-        match self {
-            Op::Input => "input",
-            Op::Constant => "constant",
-            Op::Binary(b, ..) => b.name(),
-            Op::Unary(u, _) => u.name(),
-            Op::Reduce(r, _) => r.name(),
-            Op::Index(i, _) => i.name(),
-            Op::Concat(axis, _) => axis.concat_name(),
-            Op::Linear(l, _) => l.name(),
-            Op::Batched(b, ..) => b.name(),
-            Op::Custom(c, _) => c.name(),
-        }
-    }
-
-    /// Ids of the inputs.
-    pub fn inputs(&self) -> Vec<usize> {
-        match self {
-            Op::Input | Op::Constant => Vec::new(),
-            Op::Binary(_, x, y) | Op::Batched(_, x, y) => vec![*x, *y],
-            Op::Unary(_, x) | Op::Reduce(_, x) | Op::Index(_, x) | Op::Linear(_, x) => vec![*x],
-            Op::Concat(_, parts) | Op::Custom(_, parts) => parts.clone(),
-        }
-    }
-
-    /// Adds this node's contribution `gᵀ ∂out/∂input` to each input's adjoint.
-    pub fn backward(&self, nodes: &[Node<T>], out: usize, g: &[T], adj: &mut Adjoints<'_, T>) {
-        match self {
-            Op::Input | Op::Constant => {}
-            Op::Binary(b, x, y) => b.backward(nodes, out, *x, *y, g, adj),
-            Op::Unary(u, x) => u.backward(nodes, out, *x, g, adj),
-            Op::Reduce(r, x) => r.backward(nodes, *x, g, adj),
-            Op::Index(i, x) => i.backward(nodes, out, *x, g, adj),
-            Op::Concat(axis, parts) => axis.backward_concat(nodes, out, parts, g, adj),
-            Op::Linear(l, x) => l.backward(nodes, *x, g, adj),
-            Op::Batched(b, x, y) => b.backward(nodes, out, *x, *y, g, adj),
-            Op::Custom(c, inputs) => {
-                crate::custom::backward(c.as_ref(), nodes, out, inputs, g, adj)
-            }
-        }
+    /// The op's rules (`None` for a leaf).
+    pub fn rule(&self) -> Option<&dyn CustomOp<T>> {
+        Some(match self {
+            Op::Leaf => return None,
+            Op::Binary(r) => r,
+            Op::Unary(r) => r,
+            Op::Linear(r) => r,
+            Op::Batched(r) => r,
+            Op::Custom(r) => r.as_ref(),
+        })
     }
 }

@@ -4,10 +4,7 @@
 use std::sync::Arc;
 
 use autodiff::check::{CheckOptions, check};
-use autodiff::{
-    CsrMatrix, DenseMatrix, Function, MatDims, Scalar, Tape, Var, concat_cols, concat_rows,
-    function,
-};
+use autodiff::{DenseMatrix, Function, Scalar, Tape, Var, concat_cols, concat_rows, function};
 
 const TOL: f64 = 1e-6;
 
@@ -104,7 +101,6 @@ fn unary_functions() {
             + fin(x.sin())
             + fin(x.cos())
             + fin(x.acos())
-            + fin(x.tanh())
             + fin(x.add_scalar(-0.55).abs())
             + fin(x.clamp_min(0.5))
     });
@@ -127,22 +123,15 @@ fn unary_functions() {
 #[test]
 fn reductions() {
     let x = values(12, 3, -1.0, 1.0);
-    let w: Vec<f64> = values(12, 4, -2.0, 2.0);
-    let f = function!(12; w2: Vec<f64> = w.clone(); |x| {
+    let f = function!(12, |x| {
         let a = x.reshape(4, 3);
         let s = a.sum();
-        let ws = a.weighted_sum(w2.clone());
-        fin(a.row_sum()) + (s * s) + ws * ws.sin() + a.dot(a.exp())
+        (s * s) + s * s.sin() + a.dot(a.exp())
     });
     assert_checked("reductions", &f, &x);
     let tape = Tape::<f64>::new();
     let a = tape.constant(4, 3, &x);
     assert!((a.sum().item() - x.iter().sum::<f64>()).abs() < 1e-15);
-    let expect: f64 = x.iter().zip(&w).map(|(a, b)| a * b).sum();
-    assert!((a.weighted_sum(w.clone()).item() - expect).abs() < 1e-14);
-    let rs = a.row_sum().value();
-    assert_eq!(rs.len(), 4);
-    assert!((rs[2] - (x[6] + x[7] + x[8])).abs() < 1e-15);
 }
 
 #[test]
@@ -184,41 +173,20 @@ fn gather_out_of_range_is_reported() {
 }
 
 #[test]
-fn dense_and_sparse_matrices() {
+fn dense_matrices() {
     let m = 4;
     let x = values(m * 2, 6, -1.0, 1.0);
     // rows > the dense backward block size so the blocked reduction is exercised
     let n = 2500;
     let dense = Arc::new(DenseMatrix::new(n, m, values(n * m, 7, -0.01, 0.01)));
-    let trip: Vec<(u32, u32, f64)> = (0..3 * n as u32)
-        .map(|k| {
-            (
-                k % n as u32,
-                (k * 7) % m as u32,
-                ((k % 13) as f64 - 6.0) * 1e-3,
-            )
-        })
-        .collect();
-    let sparse = Arc::new(CsrMatrix::from_triplets(n, m, &trip));
-    let f = function!(m * 2; d2: Arc<DenseMatrix> = dense.clone(), s2: Arc<CsrMatrix> = sparse.clone(); |x| {
-        let a = x.reshape(4, 2);
-        fin(a.dense_matmul(d2)) + fin(a.sparse_matmul(s2))
+    let f = function!(m * 2; d2: Arc<DenseMatrix> = dense.clone(); |x| {
+        fin(x.reshape(4, 2).dense_matmul(d2))
     });
-    assert_checked("dense/sparse matmul", &f, &x);
+    assert_checked("dense matmul", &f, &x);
 
     let y = eval(&x, 4, 2, |a| a.dense_matmul(&dense));
     let expect: f64 = (0..m).map(|j| dense.data[7 * m + j] * x[j * 2 + 1]).sum();
     assert!((y[7 * 2 + 1] - expect).abs() < 1e-15);
-    let y = eval(&x, 4, 2, |a| a.sparse_matmul(&sparse));
-    let mut expect = vec![0.0; n * 2];
-    for &(r, c, v) in &trip {
-        for k in 0..2 {
-            expect[r as usize * 2 + k] += v * x[c as usize * 2 + k];
-        }
-    }
-    for (a, b) in y.iter().zip(&expect) {
-        assert!((a - b).abs() < 1e-15);
-    }
 }
 
 #[test]
@@ -250,16 +218,7 @@ fn batched_matrices() {
         let g = alpha.mat_tmul(alpha, 2, 3, 2); // αᵀα, SPD
         let gi = g.inv2();
         let m = gi.mat_mul(k, 2, 2, 2);
-        let bt = alpha.batched_matmul(
-            alpha,
-            MatDims {
-                p: 3,
-                q: 2,
-                r: 3,
-                ta: false,
-                tb: true,
-            },
-        );
+        let bt = alpha.mat_mul(alpha.mat_transpose(3, 2), 3, 2, 3); // ααᵀ
         fin(g.det2())
             + fin(gi)
             + fin(m.mat_mul(m, 2, 2, 2).trace(2))
@@ -291,7 +250,7 @@ fn batched_matrices() {
 }
 
 #[test]
-#[should_panic(expected = "batched_matmul: operands 5x6 and 5x4: expected widths p·q and q·r")]
+#[should_panic(expected = "mat_mul: operands 5x6 and 5x4: expected widths p·q and q·r")]
 fn batched_width_mismatch_is_reported() {
     let tape = Tape::<f64>::new();
     let a = tape.constant(5, 6, &[0.0; 30]);

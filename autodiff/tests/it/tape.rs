@@ -7,7 +7,6 @@ use autodiff::check::{CheckOptions, check};
 use autodiff::{
     CustomOp, Dual, Function, Scalar, Tape, Var, View, concat_cols, function, gradient, hvp,
 };
-use num_traits::Float;
 
 /// `Σ_i Σ_j exp(−|p_i − p_j|²)` over points `p` (rows×3): a fused pairwise op.
 struct PairKernel;
@@ -115,15 +114,13 @@ fn custom_op_with_repeated_input() {
 #[test]
 fn dual_numbers_follow_calculus() {
     let x = Dual::new(0.7f64, 1.0);
-    let checks: [(Dual<f64>, f64); 8] = [
+    let checks: [(Dual<f64>, f64); 6] = [
         (x.exp(), 0.7f64.exp()),
         (x.ln(), 1.0 / 0.7),
         (x.sqrt(), 0.5 / 0.7f64.sqrt()),
         (x.powi(3), 3.0 * 0.49),
         (x.sin(), 0.7f64.cos()),
         (x.acos(), -1.0 / (1.0 - 0.49f64).sqrt()),
-        (x.atan2(Dual::constant(2.0)), 2.0 / (4.0 + 0.49)),
-        (x.powf(Dual::constant(2.5)), 2.5 * 0.7f64.powf(1.5)),
     ];
     for (i, (d, expect)) in checks.iter().enumerate() {
         assert!(
@@ -134,7 +131,7 @@ fn dual_numbers_follow_calculus() {
     }
     let y = Dual::new(2.0, 0.0);
     assert_eq!((x / y).eps, 0.5);
-    assert!(Dual::new(1.0, f64::NAN).is_nan());
+    assert!(!Dual::new(1.0, f64::NAN).all_finite());
 }
 
 #[test]

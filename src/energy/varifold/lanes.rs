@@ -64,19 +64,19 @@ impl<T: Scalar> Arith for T {
     }
     #[inline(always)]
     fn exp(self) -> Self {
-        num_traits::Float::exp(self)
+        Scalar::exp(self)
     }
     #[inline(always)]
     fn recip(self) -> Self {
-        num_traits::Float::recip(self)
+        Scalar::recip(self)
     }
     #[inline(always)]
     fn abs(self) -> Self {
-        num_traits::Float::abs(self)
+        Scalar::abs(self)
     }
     #[inline(always)]
     fn signum(self) -> Self {
-        num_traits::Float::signum(self)
+        Scalar::signum(self)
     }
     #[inline(always)]
     fn mul_add(self, b: Self, c: Self) -> Self {

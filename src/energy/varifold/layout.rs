@@ -8,7 +8,6 @@
 //! clusters of a face set and gathers its faces into their slots.
 
 use autodiff::Scalar;
-use num_traits::Float;
 
 use super::VarifoldParams;
 use super::clusters::Clusters;
@@ -34,10 +33,10 @@ fn area_of<T: Scalar>(m: &[T], discretization: Discretization) -> (T, T, T) {
     let n2 = m[0] * m[0] + m[1] * m[1] + m[2] * m[2];
     if discretization == Discretization::Reference && n2 < T::cst(REFERENCE_MIN_AREA2) {
         let a = T::cst(REFERENCE_MIN_AREA2.sqrt());
-        (a, Float::recip(a), T::zero())
+        (a, Scalar::recip(a), T::zero())
     } else if n2 > T::zero() {
-        let a = Float::sqrt(n2);
-        let inv = Float::recip(a);
+        let a = Scalar::sqrt(n2);
+        let inv = Scalar::recip(a);
         (a, inv, inv)
     } else {
         (T::zero(), T::zero(), T::zero())

@@ -21,7 +21,7 @@
 use std::ops::Range;
 
 use autodiff::Scalar;
-use num_traits::Float;
+
 use rayon::prelude::*;
 
 use super::clusters::{Clusters, LEAF};
@@ -283,7 +283,7 @@ pub(super) fn add_rows<P: Pack>(
     {
         let area = P::to_sum(faces.area[f]);
         let inv_area = if area > <P::Sum as Scalar>::cst(0.0) {
-            Float::recip(area)
+            Scalar::recip(area)
         } else {
             <P::Sum as Scalar>::cst(0.0)
         };

@@ -1,7 +1,9 @@
 //! Deformation bases for the latent model `F(α) = f̄ + Bα`: loading them
 //! (NumPy `.npy` of shape `m × n × 3` or `m × 3n`, or a folder of PLY files
 //! with one deformation per file) and building them by PCA (of motion
-//! increments `m_{t+τ} − m_t` for pose, of geodesic tangent vectors for shape).
+//! increments `m_{t+τ} − m_t` for pose, of subject differences for shape),
+//! plain or in the template's lumped area inner product
+//! `⟨u, v⟩_A = Σ_i A_i u_i · v_i` ([`weighted_pca`], [`a_orthonormalize`]).
 //!
 //! A basis is a [`DenseMatrix`] of `3n` rows (a deformation flattened
 //! row-major as `n × 3`, the layout of a frame) and one column per element.
@@ -23,10 +25,7 @@ fn bad(path: &Path, message: String) -> Error {
 /// Reads a basis of `m` deformations of an `n_vertices` mesh from a `.npy`
 /// file of shape `m × n × 3` or `m × 3n` (`f8` or `f4`, C or Fortran order).
 pub fn read_basis_npy(path: &Path, n_vertices: usize) -> Result<DenseMatrix, Error> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    let file = npyz::NpyFile::new(&bytes[..])
-        .map_err(|e| bad(path, format!("not a readable .npy file: {e}")))?;
-    let shape: Vec<usize> = file.shape().iter().map(|&d| d as usize).collect();
+    let (shape, data) = crate::npy::read_f8(path)?;
     let n3 = 3 * n_vertices;
     let m = match shape.as_slice() {
         [m, n, 3] if *n == n_vertices => *m,
@@ -38,38 +37,11 @@ pub fn read_basis_npy(path: &Path, n_vertices: usize) -> Result<DenseMatrix, Err
             ));
         }
     };
-    let fortran = file.order() == npyz::Order::Fortran;
-    let data: Vec<f64> = match file.try_data::<f64>() {
-        Ok(reader) => reader.collect::<Result<_, _>>(),
-        Err(file) => match file.try_data::<f32>() {
-            Ok(reader) => reader.map(|r| r.map(f64::from)).collect::<Result<_, _>>(),
-            Err(file) => {
-                return Err(bad(
-                    path,
-                    format!("dtype {:?}: expected f8 or f4", file.dtype()),
-                ));
-            }
-        },
-    }
-    .map_err(|e| bad(path, format!("truncated or unreadable data: {e}")))?;
-    if data.len() != m * n3 {
-        return Err(bad(
-            path,
-            format!("{} values for shape {shape:?}", data.len()),
-        ));
-    }
-    if let Some(i) = data.iter().position(|v| !v.is_finite()) {
-        return Err(bad(path, format!("value {i} is not finite")));
-    }
-    // element (j, r) of the m × 3n view: C order j·3n + r; Fortran order r·m + j
+    // element (j, r) of the m × 3n view is at j·3n + r in C order
     let mut out = vec![0.0; n3 * m];
-    for r in 0..n3 {
-        for j in 0..m {
-            out[r * m + j] = if fortran {
-                data[r * m + j]
-            } else {
-                data[j * n3 + r]
-            };
+    for (j, column) in data.chunks_exact(n3).enumerate() {
+        for (r, &v) in column.iter().enumerate() {
+            out[r * m + j] = v;
         }
     }
     Ok(DenseMatrix::new(n3, m, out))
@@ -77,23 +49,11 @@ pub fn read_basis_npy(path: &Path, n_vertices: usize) -> Result<DenseMatrix, Err
 
 /// Writes a basis as a C-order `m × n × 3` `f8` `.npy` file.
 pub fn write_basis_npy(path: &Path, basis: &DenseMatrix) -> Result<(), Error> {
-    use npyz::WriterBuilder;
     let (n3, m) = (basis.rows, basis.cols);
-    let file = std::fs::File::create(path).map_err(|e| Error::io(path, e))?;
-    let mut writer = npyz::WriteOptions::new()
-        .default_dtype()
-        .shape(&[m as u64, (n3 / 3) as u64, 3])
-        .writer(std::io::BufWriter::new(file))
-        .begin_nd()
-        .map_err(|e| Error::io(path, e))?;
-    for j in 0..m {
-        for r in 0..n3 {
-            writer
-                .push(&basis.data[r * m + j])
-                .map_err(|e| Error::io(path, e))?;
-        }
-    }
-    writer.finish().map_err(|e| Error::io(path, e))
+    let values: Vec<f64> = (0..m)
+        .flat_map(|j| (0..n3).map(move |r| basis.data[r * m + j]))
+        .collect();
+    crate::npy::write_f8(path, &[m, n3 / 3, 3], &values)
 }
 
 /// Reads a basis from a folder of PLY/OBJ files, one deformation per file
@@ -211,4 +171,123 @@ pub fn motion_increments(frames: &[Vec<f64>], tau: usize) -> Vec<Vec<f64>> {
                 .collect()
         })
         .collect()
+}
+
+/// Lumped vertex areas of a mesh (m² for positions in metres): `A_i = Σ_{f ∋ i} a_f / 3`, a
+/// third of the area of every face at vertex `i` (0 for a vertex on no face).
+pub fn lumped_vertex_areas(mesh: &Mesh) -> Vec<f64> {
+    let mut areas = vec![0.0; mesh.n_vertices()];
+    for (face, area) in mesh.faces.iter().zip(mesh.face_areas()) {
+        for &v in face {
+            areas[v as usize] += area / 3.0;
+        }
+    }
+    areas
+}
+
+/// `⟨u, v⟩_A = Σ_i A_i u_i · v_i` of flat `n × 3` vectors `u`, `v` (`areas` has `n` entries;
+/// m⁴ for displacements in metres and areas in m²).
+pub fn area_inner(u: &[f64], v: &[f64], areas: &[f64]) -> f64 {
+    u.chunks_exact(3)
+        .zip(v.chunks_exact(3))
+        .zip(areas)
+        .map(|((a, b), w)| w * (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]))
+        .sum()
+}
+
+/// PCA in `⟨·,·⟩_A` of uncentred `samples` (flat `n × 3` vectors, e.g. increments or
+/// differences, whose natural origin is zero): the plain PCA of `D^{1/2} x` (`D` the vertex
+/// areas, each repeated for the three coordinates), its directions mapped back by `D^{−1/2}`,
+/// so the columns are `A`-orthonormal. Every component with a non-negligible singular value is
+/// kept, by decreasing variance `σ_j² / (s − 1)` (m⁴ for metres).
+///
+/// # Errors
+/// [`Error::BadParameter`] for fewer than two samples, samples of another length than `3n`, or
+/// a non-positive area.
+pub fn weighted_pca(samples: &[Vec<f64>], areas: &[f64]) -> Result<Pca, Error> {
+    let n3 = 3 * areas.len();
+    if let Some(i) = areas.iter().position(|a| !(*a > 0.0 && a.is_finite())) {
+        return Err(Error::BadParameter {
+            name: "weighted pca".into(),
+            message: format!("vertex {i} has area {} (need a positive area)", areas[i]),
+        });
+    }
+    if samples.iter().any(|x| x.len() != n3) {
+        return Err(Error::BadParameter {
+            name: "weighted pca".into(),
+            message: format!("every sample needs {n3} coordinates"),
+        });
+    }
+    let root: Vec<f64> = areas.iter().map(|a| a.sqrt()).collect();
+    let scaled: Vec<Vec<f64>> = samples
+        .iter()
+        .map(|x| x.iter().enumerate().map(|(r, v)| v * root[r / 3]).collect())
+        .collect();
+    let mut p = pca(&scaled, samples.len(), false)?;
+    let m = p.basis.cols;
+    for (r, row) in p.basis.data.chunks_exact_mut(m.max(1)).enumerate() {
+        row.iter_mut().for_each(|b| *b /= root[r / 3]);
+    }
+    Ok(p)
+}
+
+/// Modified Gram–Schmidt in `⟨·,·⟩_A`, run twice ("twice is enough"), in column order: the
+/// result spans what the first `k` columns span for every `k` and is `A`-orthonormal to
+/// rounding.
+///
+/// # Errors
+/// [`Error::BadParameter`] when a column is (numerically) in the span of the ones before it:
+/// its `A`-norm falls below `1e-10` of its original norm.
+pub fn a_orthonormalize(columns: &mut [Vec<f64>], areas: &[f64]) -> Result<(), Error> {
+    for j in 0..columns.len() {
+        let (done, rest) = columns.split_at_mut(j);
+        let c = &mut rest[0];
+        let original = area_inner(c, c, areas).sqrt();
+        for _ in 0..2 {
+            for d in done.iter() {
+                let p = area_inner(c, d, areas);
+                c.iter_mut().zip(d).for_each(|(x, y)| *x -= p * y);
+            }
+        }
+        let norm = area_inner(c, c, areas).sqrt();
+        if !(norm > 1e-10 * original && norm.is_finite()) {
+            return Err(Error::BadParameter {
+                name: "basis".into(),
+                message: format!(
+                    "column {j} is linearly dependent on the columns before it (A-norm {norm:e} of {original:e})"
+                ),
+            });
+        }
+        c.iter_mut().for_each(|x| *x /= norm);
+    }
+    Ok(())
+}
+
+/// The largest entry of `|BᵀAB − I|` (`A` the diagonal of vertex areas, each repeated for the
+/// three coordinates), with its row and column: 0 for an `A`-orthonormal basis.
+pub fn orthonormality_defect(basis: &DenseMatrix, areas: &[f64]) -> (f64, usize, usize) {
+    let m = basis.cols;
+    let mut gram = vec![0.0; m * m];
+    if m > 0 {
+        for (r, row) in basis.data.chunks_exact(m).enumerate() {
+            let w = areas.get(r / 3).copied().unwrap_or(0.0);
+            for i in 0..m {
+                let wi = w * row[i];
+                for j in i..m {
+                    gram[i * m + j] += wi * row[j];
+                }
+            }
+        }
+    }
+    let mut worst = (0.0, 0, 0);
+    for i in 0..m {
+        for j in i..m {
+            let target = if i == j { 1.0 } else { 0.0 };
+            let e = (gram[i * m + j] - target).abs();
+            if e.is_nan() || e > worst.0 {
+                worst = (e, i, j);
+            }
+        }
+    }
+    worst
 }

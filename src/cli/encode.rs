@@ -1,0 +1,82 @@
+//! `elastica encode SCAN --model MODEL --out DIR`: registers a scan of any connectivity in a
+//! deformation model (thesis Algorithm 3, [`elastica::model::encode`]): rigid pre-alignment,
+//! the nearest training code, the latent (σ, λ) schedule of `[encode]`, then the free-vertex
+//! refinement (`encode.refine`, `--no-refine` skips it). Writes `registered.ply` (the
+//! template's connectivity in the scan's frame), `latent.ply` (the model's surface of the
+//! code, same frame), `code.npy` (`1 × m`), `report.json` (stages, the rigid motion
+//! `x_scan = R x + t`, the selection, and the evaluation of both surfaces against the scan)
+//! and `path.png` (registered, latent, scan).
+
+use std::path::PathBuf;
+
+use elastica::energy::h2::H2Terms;
+use elastica::model::encode::encode;
+use serde_json::json;
+
+use super::config::RunArgs;
+use super::latent::{ModelArgs, codes_array, evaluation};
+use super::run_output::{Run, RunResult};
+use super::{CommandResult, Output};
+
+#[derive(clap::Args)]
+pub(crate) struct Args {
+    /// The scan (.ply or .obj), any connectivity, in any rigid position.
+    scan: PathBuf,
+    #[command(flatten)]
+    model: ModelArgs,
+    /// Keep the latent registration: no free-vertex refinement.
+    #[arg(long)]
+    no_refine: bool,
+    #[command(flatten)]
+    run: RunArgs,
+}
+
+pub(crate) fn run(args: &Args, output: Output) -> CommandResult {
+    let config = args.run.resolve(|c| {
+        if args.no_refine {
+            c.encode.refine.clear();
+        }
+    })?;
+    let scan = elastica::mesh::read_mesh(&args.scan)?;
+    let (model, metric) = args.model.load(&config)?;
+    let (dir, resume) = args.run.dir();
+    let run = Run::start(dir, resume, config, args.run.quiet)?;
+    let config = run.config();
+    let encoding = encode(&scan, &model, &metric, &config.encode(), &run.context())?;
+    let mut extra = serde_json::Map::new();
+    extra.insert("scan".into(), args.scan.display().to_string().into());
+    extra.insert(
+        "model".into(),
+        args.model.model.display().to_string().into(),
+    );
+    extra.insert("motion".into(), json!(encoding.motion));
+    extra.insert("selection".into(), json!(encoding.selection));
+    extra.insert("hypotheses".into(), json!(encoding.hypotheses));
+    extra.insert("alignment".into(), json!(encoding.refined_alignment));
+    extra.insert(
+        "evaluation".into(),
+        evaluation(&encoding.registered, &scan, config)?,
+    );
+    extra.insert(
+        "evaluation_latent".into(),
+        evaluation(&encoding.latent, &scan, config)?,
+    );
+    let result = RunResult {
+        paths: Vec::new(),
+        panels: vec![
+            encoding.registered.clone(),
+            encoding.latent.clone(),
+            scan.clone(),
+        ],
+        meshes: vec![
+            ("registered.ply".into(), encoding.registered),
+            ("latent.ply".into(), encoding.latent),
+        ],
+        arrays: vec![codes_array("code.npy", &[encoding.code])],
+        reports: encoding.reports,
+        energy_terms: H2Terms::default(),
+        fidelity: None,
+        extra,
+    };
+    output.emit(&run.finish(result)?)
+}
