@@ -30,9 +30,10 @@ use crate::mesh::geometry::FaceIndex;
 use crate::mesh::remesh::decimate;
 use crate::mesh::vec3;
 use crate::problem::matching::{FidelityStage, MatchingConfig, match_meshes};
-use crate::problem::path::linear_path;
+use crate::problem::path::{Frames, linear_path};
 use crate::problem::prealign::{
     Prealign, PrealignOptions, Prealignment, prealign_candidates, prealign_from, principal_extents,
+    rotation_angle_between,
 };
 use crate::problem::prealign_starts::Frame;
 use crate::problem::solve::{SolveContext, SolverConfig, StageReport, run_preconditioned_stage};
@@ -201,66 +202,63 @@ pub fn encode(
         rotation,
         translation: vec3::sub(centre(scan, Centring::AreaWeighted), turned),
     };
-    let mut refined_alignment = prealign_from(&nearest, scan, &start, &align)?;
+    // rigid starts from the nearest surface: the selected hypothesis refined, and a fresh search
+    // (its principal axes are the scan's pose's); distinct rotations only
+    let mut starts = vec![prealign_from(&nearest, scan, &start, &align)?];
+    for c in prealign_candidates(&nearest, scan, &align)? {
+        let separation = align.separation_degrees.to_radians();
+        if starts
+            .iter()
+            .all(|k| rotation_angle_between(&k.motion.rotation, &c.motion.rotation) > separation)
+        {
+            starts.push(c);
+        }
+    }
 
     let faces = FaceIndex::new(&model.template.faces, model.n_vertices())?;
-    let mut reports = Vec::new();
+    let stages = Stages {
+        model,
+        metric,
+        faces: &faces,
+        scan,
+        config,
+        base,
+        scale: s,
+        scan_radius: Frame::of(scan, "scan")?.radius,
+        align,
+        ctx,
+    };
     let zero = vec![0.0; model.dim()];
-    let start = model.training[selection.training].code.clone();
-    let mut codes = linear_path(&zero, &start, config.frames);
-    let mut scan_in_model = refined_alignment.motion.inverse().apply_to_mesh(scan);
-    let scan_radius = Frame::of(scan, "scan")?.radius;
-    for (i, st) in config.stages.iter().enumerate() {
-        let (sigma, lambda) = (st.sigma * s, st.lambda / (s * s));
-        if i > 0 {
-            // the rigid motion again, from the surface the codes reached (closer to the scan's
-            // shape than the nearest training surface was)
-            let current = model.mesh(codes.last().expect("a path has frames"));
-            let at_stage = PrealignOptions {
-                fine_sigma: sigma / scan_radius,
-                ..align
-            };
-            refined_alignment =
-                prealign_from(&current, scan, &refined_alignment.motion, &at_stage)?;
-            scan_in_model = refined_alignment.motion.inverse().apply_to_mesh(scan);
-        }
-        let mut frames = vec![LatentFrame::Free; config.frames];
-        frames[0] = LatentFrame::Fixed(zero.clone());
-        let target = scan_at_scale(&scan_in_model, sigma);
-        let problem = LatentPath {
-            energy: metric,
-            model,
-            faces: &faces,
-            frames,
-            fidelities: vec![(
-                config.frames - 1,
-                VarifoldTarget::new(&target, VarifoldParams { sigma, ..base })?,
-            )],
-            lambda,
+    let initial = linear_path(
+        &zero,
+        &model.training[selection.training].code,
+        config.frames,
+    );
+    // the first stages from every start; the lowest objective goes on (an elastic choice of
+    // the rigid pose, as in `match_meshes`)
+    let select = config.stages.len().min(SELECTION_STAGES);
+    let mut reports = Vec::new();
+    let mut best: Option<Fit> = None;
+    for (c, alignment) in starts.into_iter().enumerate() {
+        let fit = Fit {
+            alignment,
+            codes: initial.clone(),
+            objective: f64::INFINITY,
         };
-        let label = format!(
-            "latent stage {i}: sigma {sigma:.4} lambda {lambda:.1e} ({} target faces)",
-            target.n_faces()
-        );
-        let x0 = problem.variables(&codes);
-        let preconditioner = LatentPreconditioner::new(&problem, &x0)
-            .map(|p| Box::new(p) as Box<dyn solvers::Preconditioner>);
-        let (x, mut report) =
-            run_preconditioned_stage(&label, &problem, preconditioner, &x0, &config.solver, ctx)?;
-        let (energy, fidelity) = problem.parts(&x);
-        report.terms = [
-            ("energy", energy),
-            ("fidelity", fidelity),
-            ("sigma", sigma),
-            ("lambda", lambda),
-        ]
-        .into_iter()
-        .map(|(k, v)| (k.to_string(), v))
-        .collect();
-        reports.push(report);
-        codes = problem.codes(&x);
+        let tag = format!(" (rigid start {c})");
+        let fit = stages.run(fit, 0..select, &tag, &mut reports)?;
+        if best.as_ref().is_none_or(|b| fit.objective < b.objective) {
+            best = Some(fit);
+        }
     }
+    let fit = best.expect("at least one rigid start");
+    let Fit {
+        alignment: refined_alignment,
+        codes,
+        ..
+    } = stages.run(fit, select..config.stages.len(), "", &mut reports)?;
     let motion = refined_alignment.motion;
+    let scan_in_model = motion.inverse().apply_to_mesh(scan);
     let code = codes.last().expect("a path has frames").clone();
     let latent = model.mesh(&code);
     let registered = if config.refine.is_empty() {
@@ -299,6 +297,102 @@ pub fn encode(
         selection,
         reports,
     })
+}
+
+/// Stages of step 3 run from every rigid start before the lowest objective is kept.
+const SELECTION_STAGES: usize = 2;
+
+/// A latent fit in progress: the rigid pose, the path of codes and the last stage's objective.
+struct Fit {
+    alignment: Prealignment,
+    codes: Frames,
+    objective: f64,
+}
+
+/// What every latent stage of [`encode`] shares.
+struct Stages<'a> {
+    model: &'a Model,
+    metric: &'a H2Metric,
+    faces: &'a FaceIndex,
+    scan: &'a Mesh,
+    config: &'a EncodeConfig,
+    base: VarifoldParams,
+    /// σ and λ rescaling `s` (see [`EncodeConfig::scale_to_data`]).
+    scale: f64,
+    scan_radius: f64,
+    align: PrealignOptions,
+    ctx: &'a SolveContext,
+}
+
+impl Stages<'_> {
+    /// Runs `config.stages[range]` from `fit`, each after refining the rigid pose from the
+    /// current code's surface at the stage's σ (all but stage 0); reports tagged with `tag`.
+    fn run(
+        &self,
+        mut fit: Fit,
+        range: std::ops::Range<usize>,
+        tag: &str,
+        reports: &mut Vec<StageReport>,
+    ) -> Result<Fit, Error> {
+        let (model, config, s) = (self.model, self.config, self.scale);
+        for i in range {
+            let st = config.stages[i];
+            let (sigma, lambda) = (st.sigma * s, st.lambda / (s * s));
+            if i > 0 {
+                let current = model.mesh(fit.codes.last().expect("a path has frames"));
+                let at_stage = PrealignOptions {
+                    fine_sigma: sigma / self.scan_radius,
+                    ..self.align
+                };
+                fit.alignment =
+                    prealign_from(&current, self.scan, &fit.alignment.motion, &at_stage)?;
+            }
+            let scan_in_model = fit.alignment.motion.inverse().apply_to_mesh(self.scan);
+            let mut frames = vec![LatentFrame::Free; config.frames];
+            frames[0] = LatentFrame::Fixed(vec![0.0; model.dim()]);
+            let target = scan_at_scale(&scan_in_model, sigma);
+            let problem = LatentPath {
+                energy: self.metric,
+                model,
+                faces: self.faces,
+                frames,
+                fidelities: vec![(
+                    config.frames - 1,
+                    VarifoldTarget::new(&target, VarifoldParams { sigma, ..self.base })?,
+                )],
+                lambda,
+            };
+            let label = format!(
+                "latent stage {i}{tag}: sigma {sigma:.4} lambda {lambda:.1e} ({} target faces)",
+                target.n_faces()
+            );
+            let x0 = problem.variables(&fit.codes);
+            let preconditioner = LatentPreconditioner::new(&problem, &x0)
+                .map(|p| Box::new(p) as Box<dyn solvers::Preconditioner>);
+            let (x, mut report) = run_preconditioned_stage(
+                &label,
+                &problem,
+                preconditioner,
+                &x0,
+                &config.solver,
+                self.ctx,
+            )?;
+            let (energy, fidelity) = problem.parts(&x);
+            report.terms = [
+                ("energy", energy),
+                ("fidelity", fidelity),
+                ("sigma", sigma),
+                ("lambda", lambda),
+            ]
+            .into_iter()
+            .map(|(k, v)| (k.to_string(), v))
+            .collect();
+            fit.objective = report.objective;
+            reports.push(report);
+            fit.codes = problem.codes(&x);
+        }
+        Ok(fit)
+    }
 }
 
 /// The scan as the fidelity at scale `σ` sees it: decimated to faces of about `(σ/3)²` area
