@@ -7,10 +7,14 @@
 //! `x_scan = R x + t`, the selection, and the evaluation of both surfaces against the scan)
 //! and `path.png` (registered, latent, scan).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+
+use elastica::Error;
+use elastica::config::Config;
+use elastica::mesh::Mesh;
 
 use elastica::energy::h2::H2Terms;
-use elastica::model::encode::encode;
+use elastica::model::encode::{Encoding, encode};
 use serde_json::json;
 
 use super::config::RunArgs;
@@ -43,25 +47,35 @@ pub(crate) fn run(args: &Args, output: Output) -> CommandResult {
     let run = Run::start(dir, resume, config, args.run.quiet)?;
     let config = run.config();
     let encoding = encode(&scan, &model, &metric, &config.encode(), &run.context())?;
+    let result = encode_result(&args.scan, &scan, &args.model.model, &encoding, config)?;
+    output.emit(&run.finish(result)?)
+}
+
+/// The files and report of an encoding of `scan` (read from `scan_path`) in the model at
+/// `model_path` (see the module documentation).
+pub(crate) fn encode_result(
+    scan_path: &Path,
+    scan: &Mesh,
+    model_path: &Path,
+    encoding: &Encoding,
+    config: &Config,
+) -> Result<RunResult, Error> {
     let mut extra = serde_json::Map::new();
-    extra.insert("scan".into(), args.scan.display().to_string().into());
-    extra.insert(
-        "model".into(),
-        args.model.model.display().to_string().into(),
-    );
+    extra.insert("scan".into(), scan_path.display().to_string().into());
+    extra.insert("model".into(), model_path.display().to_string().into());
     extra.insert("motion".into(), json!(encoding.motion));
     extra.insert("selection".into(), json!(encoding.selection));
     extra.insert("hypotheses".into(), json!(encoding.hypotheses));
     extra.insert("alignment".into(), json!(encoding.refined_alignment));
     extra.insert(
         "evaluation".into(),
-        evaluation(&encoding.registered, &scan, config)?,
+        evaluation(&encoding.registered, scan, config)?,
     );
     extra.insert(
         "evaluation_latent".into(),
-        evaluation(&encoding.latent, &scan, config)?,
+        evaluation(&encoding.latent, scan, config)?,
     );
-    let result = RunResult {
+    Ok(RunResult {
         paths: Vec::new(),
         panels: vec![
             encoding.registered.clone(),
@@ -69,14 +83,16 @@ pub(crate) fn run(args: &Args, output: Output) -> CommandResult {
             scan.clone(),
         ],
         meshes: vec![
-            ("registered.ply".into(), encoding.registered),
-            ("latent.ply".into(), encoding.latent),
+            ("registered.ply".into(), encoding.registered.clone()),
+            ("latent.ply".into(), encoding.latent.clone()),
         ],
-        arrays: vec![codes_array("code.npy", &[encoding.code])],
-        reports: encoding.reports,
+        arrays: vec![codes_array(
+            "code.npy",
+            std::slice::from_ref(&encoding.code),
+        )],
+        reports: encoding.reports.clone(),
         energy_terms: H2Terms::default(),
         fidelity: None,
         extra,
-    };
-    output.emit(&run.finish(result)?)
+    })
 }

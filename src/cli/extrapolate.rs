@@ -11,8 +11,7 @@ use elastica::model::interpolate::extrapolate;
 
 use super::config::RunArgs;
 use super::interpolate::latent_result;
-use super::latent::{ModelArgs, resolve_file};
-use super::run_output::Run;
+use super::latent::{ModelArgs, start_pair};
 use super::{CommandResult, Output};
 
 #[derive(clap::Args)]
@@ -31,21 +30,16 @@ pub(crate) struct Args {
 }
 
 pub(crate) fn run(args: &Args, output: Output) -> CommandResult {
-    let config = args.run.resolve(|_| {})?;
-    let (model, metric) = args.model.load(&config)?;
-    let (dir, resume) = args.run.dir();
-    let run = Run::start(dir, resume, config, args.run.quiet)?;
-    let (config, ctx) = (run.config(), run.context());
-    let a = resolve_file(&args.a, &model, &metric, config, &ctx)?;
-    let b = resolve_file(&args.b, &model, &metric, config, &ctx)?;
+    let pair = start_pair(&args.run, &args.model, &args.a, &args.b)?;
+    let config = pair.run.config();
     let shot = extrapolate(
-        &a.resolved,
-        &b.resolved,
-        &model,
-        &metric,
+        &pair.a.resolved,
+        &pair.b.resolved,
+        &pair.model,
+        &pair.metric,
         args.steps,
         &config.shooting,
     )?;
-    let result = latent_result(&model, &a, &b, 1, shot, config)?;
-    output.emit(&run.finish(result)?)
+    let result = latent_result(&pair.model, &pair.a, &pair.b, 1, shot, config)?;
+    output.emit(&pair.run.finish(result)?)
 }

@@ -15,8 +15,8 @@ use elastica::model::interpolate::{EndTerms, LatentResult, interpolate};
 use elastica::problem::prealign::principal_extents;
 
 use super::config::RunArgs;
-use super::latent::{Input, ModelArgs, codes_array, evaluation, resolve_file};
-use super::run_output::{PathFrames, Run, RunResult, mesh};
+use super::latent::{Input, ModelArgs, codes_array, evaluation, start_pair};
+use super::run_output::{PathFrames, RunResult, mesh};
 use super::{CommandResult, Output};
 
 #[derive(clap::Args)]
@@ -35,25 +35,20 @@ pub(crate) struct Args {
 }
 
 pub(crate) fn run(args: &Args, output: Output) -> CommandResult {
-    let config = args.run.resolve(|_| {})?;
-    let (model, metric) = args.model.load(&config)?;
-    let (dir, resume) = args.run.dir();
-    let run = Run::start(dir, resume, config, args.run.quiet)?;
-    let (config, ctx) = (run.config(), run.context());
-    let a = resolve_file(&args.a, &model, &metric, config, &ctx)?;
-    let b = resolve_file(&args.b, &model, &metric, config, &ctx)?;
-    let ends = end_terms(&a, &b, config)?;
+    let pair = start_pair(&args.run, &args.model, &args.a, &args.b)?;
+    let (config, ctx) = (pair.run.config(), pair.run.context());
+    let ends = end_terms(&pair.a, &pair.b, config)?;
     let path = interpolate(
-        [&a.resolved, &b.resolved],
-        &model,
-        &metric,
+        [&pair.a.resolved, &pair.b.resolved],
+        &pair.model,
+        &pair.metric,
         args.frames,
         ends,
         &config.encode.solver,
         &ctx,
     )?;
-    let result = latent_result(&model, &a, &b, args.frames - 1, path, config)?;
-    output.emit(&run.finish(result)?)
+    let result = latent_result(&pair.model, &pair.a, &pair.b, args.frames - 1, path, config)?;
+    output.emit(&pair.run.finish(result)?)
 }
 
 /// Fidelities on free ends when both inputs are unregistered (the last `[encode]` stage's σ

@@ -14,6 +14,9 @@ use elastica::model::interpolate::{Resolved, resolve};
 use elastica::problem::solve::SolveContext;
 use serde_json::{Value, json};
 
+use super::config::RunArgs;
+use super::run_output::Run;
+
 /// The varifold scale of every evaluation (thesis §7.4, m).
 pub(crate) const EVAL_SIGMA: f64 = 0.025;
 
@@ -31,6 +34,38 @@ impl ModelArgs {
         let metric = config.metric(&model.template.faces, model.n_vertices())?;
         Ok((model, metric))
     }
+}
+
+/// A started run on two inputs resolved in the model (`interpolate`, `extrapolate`).
+pub(crate) struct Pair {
+    pub run: Run,
+    pub model: Model,
+    pub metric: H2Metric,
+    pub a: Input,
+    pub b: Input,
+}
+
+/// Loads the model, starts the run and resolves `a` and `b` under the run's configuration.
+pub(crate) fn start_pair(
+    run: &RunArgs,
+    model: &ModelArgs,
+    a: &Path,
+    b: &Path,
+) -> Result<Pair, Box<dyn std::error::Error>> {
+    let config = run.resolve(|_| {})?;
+    let (model, metric) = model.load(&config)?;
+    let (dir, resume) = run.dir();
+    let run = Run::start(dir, resume, config, run.quiet)?;
+    let (config, ctx) = (run.config(), run.context());
+    let a = resolve_file(a, &model, &metric, config, &ctx)?;
+    let b = resolve_file(b, &model, &metric, config, &ctx)?;
+    Ok(Pair {
+        run,
+        model,
+        metric,
+        a,
+        b,
+    })
 }
 
 /// An input file and its resolution in the model (projected when it has the template's

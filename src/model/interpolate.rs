@@ -67,18 +67,25 @@ pub fn resolve(
         });
     }
     let encoding = encode(mesh, model, metric, config, ctx)?;
-    let to_model = encoding.motion.inverse();
-    let registered = to_model
-        .apply_to_mesh(&encoding.registered)
-        .positions_flat();
-    let code = encoding.code.clone();
-    Ok(Resolved {
-        residual: sub(&registered, &model.positions(&code)),
-        code,
-        motion: encoding.motion,
-        in_model: to_model.apply_to_mesh(mesh),
-        encoding: Some(encoding),
-    })
+    Ok(Resolved::from_encoding(mesh, encoding, model))
+}
+
+impl Resolved {
+    /// An unregistered `mesh` resolved by its `encoding` in `model`.
+    pub fn from_encoding(mesh: &Mesh, encoding: Encoding, model: &Model) -> Resolved {
+        let to_model = encoding.motion.inverse();
+        let registered = to_model
+            .apply_to_mesh(&encoding.registered)
+            .positions_flat();
+        let code = encoding.code.clone();
+        Resolved {
+            residual: sub(&registered, &model.positions(&code)),
+            code,
+            motion: encoding.motion,
+            in_model: to_model.apply_to_mesh(mesh),
+            encoding: Some(encoding),
+        }
+    }
 }
 
 /// Varifold fidelities `λ (D(F(α⁰), A) + D(F(α^{N−1}), B))` on free ends.

@@ -49,12 +49,12 @@ pub struct FidelityStage {
 }
 
 impl FidelityStage {
-    /// A schedule has at least one stage, each with σ and λ finite and > 0; the error names
-    /// `{section}.stages` (for matching and means alike).
-    pub fn validate_schedule(section: &str, stages: &[FidelityStage]) -> Result<(), Error> {
+    /// A schedule has at least one stage, each with σ and λ finite and > 0; the error names the
+    /// setting `name` (`matching.stages`, `mean.stages`, `encode.refine`, …).
+    pub fn validate_schedule(name: &str, stages: &[FidelityStage]) -> Result<(), Error> {
         let bad = |message: String| {
             Err(Error::BadParameter {
-                name: format!("{section}.stages"),
+                name: name.to_string(),
                 message,
             })
         };
@@ -158,7 +158,7 @@ impl MatchingConfig {
                 message,
             })
         };
-        FidelityStage::validate_schedule("matching", &self.stages)?;
+        FidelityStage::validate_schedule("matching.stages", &self.stages)?;
         if self.frames.is_empty()
             || self.frames[0] < 2
             || self.frames.windows(2).any(|w| w[1] <= w[0])

@@ -66,7 +66,7 @@ impl MeanConfig {
                 message: format!("{} (need at least 2)", self.frames),
             });
         }
-        FidelityStage::validate_schedule("mean", &self.stages)?;
+        FidelityStage::validate_schedule("mean.stages", &self.stages)?;
         self.solver.validate()
     }
 }

@@ -389,6 +389,7 @@ fn quick_demo_writes_match_and_shoot() {
     let out = f.path("demo");
     let json = run_json(&[
         "demo",
+        "--cylinder",
         "--quick",
         "--out",
         &f.s("demo"),
@@ -402,6 +403,45 @@ fn quick_demo_writes_match_and_shoot() {
         assert!(out.join(sub).join("path.png").exists());
     }
     assert!(out.join("source.ply").exists() && out.join("target.ply").exists());
+}
+
+/// The body demo on its built-in data (quick: the latent registration without refinement): a
+/// model of the 40 shipped bodies, the shipped scan registered in it, the interpolation.
+#[test]
+fn quick_body_demo_builds_encodes_and_interpolates() {
+    let f = Fixture::new();
+    let out = f.path("demo");
+    let json = run_json(&[
+        "demo",
+        "--quick",
+        "--out",
+        &f.s("demo"),
+        "--quiet",
+        "--json",
+    ]);
+    assert_eq!(json["training_shapes"].as_u64(), Some(40));
+    assert!(json["n_pose"].as_u64().unwrap() >= 1 && json["n_shape"].as_u64().unwrap() >= 1);
+    let chamfer = json["chamfer"].as_f64().unwrap();
+    assert!(chamfer > 0.0 && chamfer < 0.05, "Chamfer {chamfer} m");
+    for file in ["model.json", "template.ply", "basis.npy", "codes.npy"] {
+        assert!(out.join("model").join(file).exists(), "model/{file}");
+    }
+    for file in ["registered.ply", "latent.ply", "code.npy", "report.json"] {
+        assert!(out.join("encode").join(file).exists(), "encode/{file}");
+    }
+    let interpolation = report(&out.join("interpolate"));
+    assert_eq!(
+        interpolation["files"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|f| f.as_str().unwrap().ends_with(".ply"))
+            .count(),
+        5
+    );
+    assert!(
+        out.join("inputs/grid/s00_p01.ply").exists() && out.join("inputs/scan_03.ply").exists()
+    );
 }
 
 /// The default body coefficients on two Anny poses (t-pose → wave, 1229 vertices): the solve

@@ -170,3 +170,174 @@ fn build_then_sample() {
     ]);
     assert!(e.contains("model.json"), "{e}");
 }
+
+/// `encode`, `interpolate`, `extrapolate`, `transfer` and `eval` on a generated model: the files,
+/// the reports, and the errors for a bad model folder and a scan with a NaN coordinate.
+#[test]
+fn latent_commands_round_trip() {
+    use elastica::mesh::align::RigidMotion;
+    use elastica::mesh::generators::icosphere;
+    use elastica::mesh::{read_mesh, write_mesh};
+
+    use crate::common::rotation;
+    use crate::model_fixtures::{deformed, subject};
+
+    let dir = tempfile::tempdir().unwrap();
+    let (grid, motions) = write_anny_like(dir.path(), 5, 3, 2, 14);
+    let model_dir = dir.path().join("model");
+    let mut build: Vec<String> = ["model", "build", "--shapes", &s(&grid), "--motions"]
+        .map(String::from)
+        .to_vec();
+    build.extend(motions.iter().map(|m| s(m)));
+    build.extend(["--out", &s(&model_dir), "--quiet", "--json"].map(String::from));
+    run_json(&build.iter().map(String::as_str).collect::<Vec<_>>());
+    // the fixture is about 2.6 units long: its own σ schedule, no rescaling
+    let config = dir.path().join("latent.toml");
+    std::fs::write(
+        &config,
+        "[encode]\nstages = [{ sigma = 0.8, lambda = 1e2 }, { sigma = 0.4, lambda = 1e4 }, \
+         { sigma = 0.2, lambda = 1e6 }]\nrefine = []\nscale_to_data = false\nselection_sigma = 0.4\n\
+         [shooting]\nsteps = 3\n[output]\npanel_width = 40\npanel_height = 40\n",
+    )
+    .unwrap();
+    let moved = RigidMotion {
+        rotation: rotation([0.2, 1.0, -0.4], 0.9),
+        translation: [0.3, 0.2, -0.5],
+    };
+    let fine = icosphere(3, 1.0);
+    let scan =
+        moved.apply_to_mesh(&fine.with_positions(&deformed(&fine, [0.1, 0.0, -0.1], subject(1))));
+    let scan_path = dir.path().join("scan.ply");
+    write_mesh(&scan_path, &scan).unwrap();
+    let c = s(&config);
+    let out = dir.path().join("encoded");
+    let report = run_json(&[
+        "encode",
+        &s(&scan_path),
+        "--model",
+        &s(&model_dir),
+        "--out",
+        &s(&out),
+        "--config",
+        &c,
+        "--quiet",
+        "--json",
+    ]);
+    assert_eq!(read_report(&out)["command"][1], "encode");
+    assert!(
+        report["files"].as_array().is_some_and(|f| !f.is_empty()),
+        "{report}"
+    );
+    let registered = read_mesh(out.join("registered.ply")).unwrap();
+    assert_eq!(
+        registered.faces,
+        read_mesh(grid.join("s00_p00.ply")).unwrap().faces
+    );
+    let saved = elastica::npy::read_f8(&out.join("code.npy")).unwrap();
+    assert_eq!(saved.0[0], 1);
+    let fit = &read_report(&out)["evaluation"];
+    assert!(fit["chamfer_mean"].as_f64().unwrap() < 0.05, "{fit}");
+
+    // interpolation between two registered grid meshes: 4 frames, the ends are the inputs
+    let (a, b) = (grid.join("s01_p00.ply"), grid.join("s01_p02.ply"));
+    let path = dir.path().join("path");
+    run_json(&[
+        "interpolate",
+        &s(&a),
+        &s(&b),
+        "--model",
+        &s(&model_dir),
+        "--frames",
+        "4",
+        "--out",
+        &s(&path),
+        "--config",
+        &c,
+        "--quiet",
+        "--json",
+    ]);
+    let report = read_report(&path);
+    assert!(report["evaluation_a"]["hausdorff"].as_f64().unwrap() < 1e-9);
+    let frames = elastica::npy::read_f8(&path.join("codes.npy")).unwrap();
+    assert_eq!(frames.0[0], 4);
+    // extrapolation: steps + 1 frames, frame 1 is B
+    let shot = dir.path().join("shot");
+    run_json(&[
+        "extrapolate",
+        &s(&a),
+        &s(&b),
+        "--model",
+        &s(&model_dir),
+        "--steps",
+        "3",
+        "--out",
+        &s(&shot),
+        "--config",
+        &c,
+        "--quiet",
+        "--json",
+    ]);
+    assert_eq!(
+        elastica::npy::read_f8(&shot.join("codes.npy")).unwrap().0[0],
+        4
+    );
+    let at_b = read_report(&shot)["evaluation_b_frame_1"]["hausdorff"]
+        .as_f64()
+        .unwrap();
+    assert!(at_b < 1e-6, "frame 1 is {at_b} from B");
+    // transfer of a motion onto s02's body; eval of two files
+    let moved_out = dir.path().join("transfer");
+    run_json(&[
+        "transfer",
+        &s(&motions[0]),
+        "--shape",
+        &s(&grid.join("s02_p01.ply")),
+        "--model",
+        &s(&model_dir),
+        "--out",
+        &s(&moved_out),
+        "--config",
+        &c,
+        "--quiet",
+        "--json",
+    ]);
+    assert!(moved_out.join("report.json").is_file());
+    let e = run_json(&["eval", &s(&a), &s(&a), "--json"]);
+    assert!(e["hausdorff"].as_f64().unwrap() < 1e-12);
+
+    // errors name what is wrong
+    let e = run_error(&[
+        "encode",
+        &s(&scan_path),
+        "--model",
+        &s(&dir.path().join("nowhere")),
+        "--out",
+        &s(&dir.path().join("x")),
+        "--quiet",
+    ]);
+    assert!(e.contains("nowhere"), "{e}");
+    let bad = dir.path().join("nan.obj");
+    let mut obj = String::new();
+    for (k, p) in scan.vertices.iter().enumerate() {
+        let x = if k == 7 { f64::NAN } else { p[0] };
+        obj.push_str(&format!("v {x} {} {}\n", p[1], p[2]));
+    }
+    for f in &scan.faces {
+        obj.push_str(&format!("f {} {} {}\n", f[0] + 1, f[1] + 1, f[2] + 1));
+    }
+    std::fs::write(&bad, obj).unwrap();
+    let e = run_error(&[
+        "encode",
+        &s(&bad),
+        "--model",
+        &s(&model_dir),
+        "--out",
+        &s(&dir.path().join("y")),
+        "--quiet",
+    ]);
+    assert!(e.contains("nan.obj"), "{e}");
+}
+
+fn read_report(dir: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap()
+}

@@ -1,4 +1,4 @@
-//! `elastica demo [--out DIR]`: a complete run on built-in shapes, no input files.
+//! `elastica demo --cylinder`: the quick demo on generated shapes.
 //!
 //! The source is a capped cylinder (a limb-like shape 1.7 units tall); the target is a finer
 //! cylinder, bent by 70° and decimated, so it has another connectivity. The demo matches the
@@ -8,7 +8,6 @@
 //! written as `DIR/source.ply` and `DIR/target.ply`.
 
 use std::fmt;
-use std::path::PathBuf;
 use std::time::Instant;
 
 use elastica::config::Config;
@@ -20,21 +19,9 @@ use elastica::problem::prealign::Prealign;
 use elastica::problem::shooting::initial_velocity;
 use serde::Serialize;
 
-use super::run_output::{Run, RunSummary};
-use super::{CommandResult, Output};
-
-#[derive(clap::Args)]
-pub(crate) struct Args {
-    /// Output directory (created).
-    #[arg(long, value_name = "DIR", default_value = "elastica-demo")]
-    out: PathBuf,
-    /// No progress spinner.
-    #[arg(long)]
-    quiet: bool,
-    /// Coarser shapes and a shorter schedule (for tests).
-    #[arg(long, hide = true)]
-    quick: bool,
-}
+use super::Args;
+use crate::cli::run_output::{Run, RunSummary};
+use crate::cli::{CommandResult, Output};
 
 /// Sizes of the demo problem.
 struct Setup {
@@ -129,17 +116,17 @@ impl fmt::Display for Summary {
     }
 }
 
-pub(crate) fn run(args: &Args, output: Output) -> CommandResult {
+pub(super) fn run(args: &Args, output: Output) -> CommandResult {
     let started = Instant::now();
     let setup = Setup::new(args.quick);
     let config = setup.config();
     let (source, target) = setup.shapes();
-    std::fs::create_dir_all(&args.out).map_err(|e| super::resume::io(&args.out, e))?;
+    std::fs::create_dir_all(&args.out).map_err(|e| crate::cli::resume::io(&args.out, e))?;
     write_mesh(args.out.join("source.ply"), &source)?;
     write_mesh(args.out.join("target.ply"), &target)?;
 
     let run = Run::start(&args.out.join("match"), false, config.clone(), args.quiet)?;
-    let matched = super::matching::solve(&source, &target, &config, &run.context())?;
+    let matched = crate::cli::matching::solve(&source, &target, &config, &run.context())?;
     let relative_fidelity = matched.fidelity.as_ref().map_or(f64::NAN, |f| f.relative);
     let path = &matched.paths[0];
     let (faces, velocity) = (path.faces.clone(), initial_velocity(&path.frames));
@@ -148,7 +135,7 @@ pub(crate) fn run(args: &Args, output: Output) -> CommandResult {
     let run = Run::start(&args.out.join("shoot"), false, config.clone(), args.quiet)?;
     let metric = config.metric(&faces, source.n_vertices())?;
     let start = source.positions_flat();
-    let shot = super::shoot::solve(&metric, &faces, &start, &velocity, &config, Vec::new())?;
+    let shot = crate::cli::shoot::solve(&metric, &faces, &start, &velocity, &config, Vec::new())?;
     let shoot = run.finish(shot)?;
 
     output.emit(&Summary {
