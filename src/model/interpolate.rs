@@ -172,6 +172,12 @@ pub fn interpolate(
     })
 }
 
+/// Shooting steps per output step of [`extrapolate`]. The discrete geodesic equation of one
+/// step is quadratic in the step's displacement, with a second-order part that the H2
+/// curvature terms make large on bodies; a quarter of the displacement keeps its Jacobian
+/// near `−2 G` and the steps converge.
+pub const SUBSTEPS: usize = 4;
+
 /// `steps + 1` frames of the latent geodesic shot from `α_A` with velocity `α_B − α_A` per
 /// step: frame 1 is `B`'s code, the others extrapolate (see the module documentation).
 ///
@@ -185,16 +191,29 @@ pub fn extrapolate(
     steps: usize,
     config: &ShootingConfig,
 ) -> Result<LatentResult, Error> {
+    if steps == 0 {
+        return Err(Error::BadParameter {
+            name: "steps".into(),
+            message: "need at least 1".into(),
+        });
+    }
+    // shot from α_A + (1 − 1/S) h with velocity h (time step 1/S), so that its second point is
+    // α_B exactly and every S-th point after it is one output step further
+    let velocity = sub(&b.code, &a.code);
+    let s = SUBSTEPS as f64;
+    let from: Vec<f64> = lerp(&a.code, &b.code, 1.0 - 1.0 / s);
     let config = ShootingConfig {
-        steps,
-        duration: steps as f64,
+        steps: (steps - 1) * SUBSTEPS + 1,
+        duration: (steps - 1) as f64 + 1.0 / s,
         ..config.clone()
     };
-    let velocity = sub(&b.code, &a.code);
-    let shot = shoot(metric, &model.latent, &a.code, &velocity, &config)?;
-    let frames = surfaces(model, &shot.coordinates, a, b, 1);
+    let shot = shoot(metric, &model.latent, &from, &velocity, &config)?;
+    let codes: Vec<Vec<f64>> = std::iter::once(a.code.clone())
+        .chain(shot.coordinates.into_iter().skip(1).step_by(SUBSTEPS))
+        .collect();
+    let frames = surfaces(model, &codes, a, b, 1);
     Ok(LatentResult {
-        codes: shot.coordinates,
+        codes,
         frames,
         reports: shot.reports,
     })

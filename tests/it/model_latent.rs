@@ -18,7 +18,7 @@ use elastica::model::interpolate::{Resolved, extrapolate, interpolate, resolve};
 use elastica::model::latent_path::{LatentFrame, LatentPath, LatentPreconditioner};
 use elastica::model::transfer::transfer;
 use elastica::problem::matching::FidelityStage;
-use elastica::problem::path::{linear_path, path_energy_value};
+use elastica::problem::path::{lerp, linear_path, path_energy_value};
 use elastica::problem::prealign::rotation_angle_between;
 use elastica::problem::shooting::ShootingConfig;
 use elastica::problem::solve::{SolveContext, SolverConfig, run_preconditioned_stage, run_stage};
@@ -320,4 +320,44 @@ fn extrapolation_passes_through_its_second_input_and_transfer_keeps_the_shape() 
         "transferred frame off by {off} (the source by {before})"
     );
     assert!(transfer(&model, &[], &shape).is_err());
+}
+
+#[test]
+fn extrapolating_the_first_two_frames_of_an_interpolation_reproduces_it() {
+    let model = model();
+    let metric = metric(&model);
+    let b0 = base();
+    let ends = [pose(0), pose(2)].map(|p| b0.with_positions(&deformed(&b0, p, subject(1))));
+    let [ra, rb] = ends.each_ref().map(|m| resolved(&model, &metric, m));
+    let n = 5;
+    let path = interpolate(
+        [&ra, &rb],
+        &model,
+        &metric,
+        n,
+        None,
+        &SolverConfig::default(),
+        &ctx(),
+    )
+    .unwrap();
+    let [f0, f1] = [0, 1].map(|k| resolved(&model, &metric, &model.mesh(&path.codes[k])));
+    let shot = extrapolate(&f0, &f1, &model, &metric, n - 1, &ShootingConfig::default()).unwrap();
+    assert!(
+        shot.reports.iter().all(|r| r.converged),
+        "a shooting step failed"
+    );
+    let span = distance(&path.codes[0], &path.codes[n - 1]);
+    for k in 2..n {
+        let off = distance(&shot.codes[k], &path.codes[k]);
+        let linear: Vec<f64> = lerp(&path.codes[0], &path.codes[1], k as f64);
+        eprintln!(
+            "frame {k}: off {off} linear {} span {span}",
+            distance(&linear, &path.codes[k])
+        );
+        // the shot takes 4 substeps per frame: a finer discretisation of the same geodesic
+        assert!(
+            off < 0.05 * span,
+            "frame {k}: {off} from the interpolation (span {span})"
+        );
+    }
 }
