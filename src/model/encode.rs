@@ -158,8 +158,9 @@ pub struct Encoding {
     pub registered: Mesh,
     /// `x_scan = R x_model + t`.
     pub motion: RigidMotion,
-    /// The pre-alignment's hypotheses (template onto scan) and the refined one that was used.
+    /// The pre-alignment's hypotheses (template onto scan).
     pub hypotheses: Vec<Prealignment>,
+    /// The rigid pose after the last latent stage's re-fit (its `motion` is [`Encoding::motion`]).
     pub refined_alignment: Prealignment,
     pub selection: Selection,
     /// Every stage: latent, then refinement.
