@@ -34,7 +34,7 @@ impl Default for CheckOptions {
 }
 
 /// Worst relative errors found by [`check`].
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct CheckReport {
     /// `max_u |∇f·u − D_h f(x+·u)| / max(|∇f·u|, |D_h|)`.
     pub gradient: f64,
@@ -62,37 +62,37 @@ impl CheckReport {
     }
 }
 
+/// `d / scale`, 0 when `d` is (two equal values or vectors).
+fn ratio(d: f64, scale: f64) -> f64 {
+    if d == 0.0 { 0.0 } else { d / scale }
+}
+
+/// `|a − b| / max(|a|, |b|)`.
 fn rel(a: f64, b: f64) -> f64 {
-    let d = (a - b).abs();
-    if d == 0.0 {
-        0.0
-    } else {
-        d / a.abs().max(b.abs())
-    }
+    ratio((a - b).abs(), a.abs().max(b.abs()))
 }
 
 fn stencil(h: f64, mut phi: impl FnMut(f64) -> f64) -> f64 {
     (8.0 * (phi(h) - phi(-h)) - (phi(2.0 * h) - phi(-2.0 * h))) / (12.0 * h)
 }
 
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+fn norm(a: &[f64]) -> f64 {
+    dot(a, a).sqrt()
+}
+
 fn unit_direction(rng: &mut StdRng, n: usize) -> Vec<f64> {
     let mut u: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
-    let norm = u
-        .iter()
-        .map(|x| x * x)
-        .sum::<f64>()
-        .sqrt()
-        .max(f64::MIN_POSITIVE);
-    u.iter_mut().for_each(|x| *x /= norm);
+    let len = norm(&u).max(f64::MIN_POSITIVE);
+    u.iter_mut().for_each(|x| *x /= len);
     u
 }
 
 fn axpy(x: &[f64], t: f64, u: &[f64]) -> Vec<f64> {
     x.iter().zip(u).map(|(a, b)| a + t * b).collect()
-}
-
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 /// Checks `f`'s gradient (and, if asked, Hessian-vector products) at `x`.
@@ -110,12 +110,7 @@ pub fn check<F: Function + ?Sized>(f: &F, x: &[f64], opts: &CheckOptions) -> Che
     let mut g = vec![0.0; n];
     gradient(f, &mut tape, x, &mut g);
 
-    let mut report = CheckReport {
-        gradient: 0.0,
-        hessian: 0.0,
-        symmetry: 0.0,
-        gradient_abs: 0.0,
-    };
+    let mut report = CheckReport::default();
     let dirs: Vec<Vec<f64>> = (0..opts.directions)
         .map(|_| unit_direction(&mut rng, n))
         .collect();
@@ -128,8 +123,8 @@ pub fn check<F: Function + ?Sized>(f: &F, x: &[f64], opts: &CheckOptions) -> Che
         if opts.hessian {
             let mut hv = vec![0.0; n];
             hvp(f, &mut dtape, x, u, &mut hv, None);
-            let mut gt = vec![0.0; n];
-            let mut fd = vec![0.0; n];
+            // the stencil applied to the gradient, term by term
+            let (mut gt, mut fd) = (vec![0.0; n], vec![0.0; n]);
             for (t, w) in [(h, 8.0), (-h, -8.0), (2.0 * h, -1.0), (-2.0 * h, 1.0)] {
                 gradient(f, &mut tape, &axpy(x, t, u), &mut gt);
                 fd.iter_mut()
@@ -137,21 +132,15 @@ pub fn check<F: Function + ?Sized>(f: &F, x: &[f64], opts: &CheckOptions) -> Che
                     .for_each(|(a, b)| *a += w * b / (12.0 * h));
             }
             let diff: Vec<f64> = hv.iter().zip(&fd).map(|(a, b)| a - b).collect();
-            let scale = dot(&hv, &hv).sqrt().max(dot(&fd, &fd).sqrt());
-            let err = if scale == 0.0 {
-                0.0
-            } else {
-                dot(&diff, &diff).sqrt() / scale
-            };
+            let err = ratio(norm(&diff), norm(&hv).max(norm(&fd)));
             report.hessian = report.hessian.max(err);
             hu.push(hv);
         }
     }
     for i in 0..hu.len() {
         for j in i + 1..hu.len() {
-            report.symmetry = report
-                .symmetry
-                .max(rel(dot(&dirs[i], &hu[j]), dot(&dirs[j], &hu[i])));
+            let (a, b) = (dot(&dirs[i], &hu[j]), dot(&dirs[j], &hu[i]));
+            report.symmetry = report.symmetry.max(rel(a, b));
         }
     }
     report

@@ -8,7 +8,7 @@ use std::collections::HashMap;
 use std::fmt;
 use std::ops::Range;
 
-use crate::ops::Op;
+use crate::ops::{Op, add_into};
 use crate::{Scalar, View};
 
 /// A handle to a node of a [`Tape`]: an array of `rows × cols` scalars, row-major.
@@ -92,10 +92,8 @@ struct Pool<T> {
 impl<T: Scalar> Pool<T> {
     /// A buffer of length `len` with unspecified (stale) contents.
     fn stale(&mut self, len: usize) -> Vec<T> {
-        match self.free.get_mut(&len).and_then(Vec::pop) {
-            Some(v) => v,
-            None => vec![T::zero(); len],
-        }
+        let reused = self.free.get_mut(&len).and_then(Vec::pop);
+        reused.unwrap_or_else(|| vec![T::zero(); len])
     }
     fn zeroed(&mut self, len: usize) -> Vec<T> {
         let mut v = self.stale(len);
@@ -121,23 +119,34 @@ struct Inner<T> {
     non_finite: Option<NonFinite>,
 }
 
+/// The flat index of the first NaN or infinity in `data`.
+fn first_bad<T: Scalar>(data: &[T]) -> Option<usize> {
+    data.iter().position(|v| !v.all_finite())
+}
+
 impl<T: Scalar> Inner<T> {
     /// Appends `node`, checking its value when the guard is on.
     fn push<'t>(&mut self, tape: &'t Tape<T>, node: Node<T>) -> Var<'t, T> {
         let id = self.nodes.len();
+        self.nodes.push(node);
+        self.guard_check(id, false, |inner| first_bad(&inner.nodes[id].value));
+        Var { tape, id }
+    }
+
+    /// With the guard on and nothing reported yet, blames node `i` for the
+    /// element `find` reports (a value, or an adjoint `in_backward`).
+    fn guard_check(&mut self, i: usize, in_backward: bool, find: impl Fn(&Self) -> Option<usize>) {
         if self.guard
             && self.non_finite.is_none()
-            && let Some(e) = node.value.iter().position(|v| !v.all_finite())
+            && let Some(element) = find(self)
         {
             self.non_finite = Some(NonFinite {
-                node: id,
-                op: node.name(),
-                element: e,
-                in_backward: false,
+                node: i,
+                op: self.nodes[i].name(),
+                element,
+                in_backward,
             });
         }
-        self.nodes.push(node);
-        Var { tape, id }
     }
 
     /// Adds node `i`'s contribution `gᵀ ∂node/∂input` to each input's adjoint.
@@ -166,17 +175,14 @@ impl<T: Scalar> Inner<T> {
                 })
             })
             .collect();
-        let g = std::mem::take(&mut adj[i]);
         let views: Vec<View<'_, T>> = ids.iter().map(|&j| nodes[j].view()).collect();
         let mut slots: Vec<Option<&mut [T]>> = bufs.iter_mut().map(|b| b.as_deref_mut()).collect();
-        rule.backward(&views, &node.value, &node.saved, &g, &mut slots);
-        drop(slots);
-        adj[i] = g;
+        rule.backward(&views, &node.value, &node.saved, &adj[i], &mut slots);
         for (k, buf) in bufs.into_iter().enumerate() {
             match buf {
                 Some(b) if direct(k) => adj[ids[k]] = b,
                 Some(b) => {
-                    adj[ids[k]].iter_mut().zip(&b).for_each(|(x, &y)| *x += y);
+                    add_into(&mut adj[ids[k]], &b);
                     pool.give(b);
                 }
                 None => {}
@@ -195,21 +201,14 @@ impl<T: Scalar> Inner<T> {
 /// tape.backward(y);
 /// assert_eq!(tape.grad(x), vec![2.0, 4.0, 6.0]);
 /// ```
+#[derive(Default)]
 pub struct Tape<T: Scalar = f64> {
     inner: RefCell<Inner<T>>,
 }
 
-impl<T: Scalar> Default for Tape<T> {
-    fn default() -> Self {
-        Self::new()
-    }
-}
-
 impl<T: Scalar> Tape<T> {
     pub fn new() -> Self {
-        Tape {
-            inner: RefCell::default(),
-        }
+        Self::default()
     }
 
     /// Removes all nodes, keeping their buffers for the next evaluation.
@@ -227,9 +226,7 @@ impl<T: Scalar> Tape<T> {
                 _ => inner.pool.give(saved),
             }
         }
-        for a in inner.adj.drain(..) {
-            inner.pool.give(a);
-        }
+        inner.adj.drain(..).for_each(|a| inner.pool.give(a));
         inner.inputs.clear();
         inner.non_finite = None;
     }
@@ -257,21 +254,17 @@ impl<T: Scalar> Tape<T> {
 
     /// An input variable (differentiated) of shape `rows × cols`, row-major data.
     pub fn var(&self, rows: usize, cols: usize, data: &[T]) -> Var<'_, T> {
-        self.leaf("input", rows, cols, data.len(), |v| v.copy_from_slice(data))
+        self.leaf("input", rows, cols, data.iter().copied())
     }
 
     /// A constant (not differentiated) of shape `rows × cols`, row-major data.
     pub fn constant(&self, rows: usize, cols: usize, data: &[T]) -> Var<'_, T> {
-        self.leaf("constant", rows, cols, data.len(), |v| {
-            v.copy_from_slice(data)
-        })
+        self.leaf("constant", rows, cols, data.iter().copied())
     }
 
     /// A constant from `f64` data (converted to `T`).
     pub fn constant_f64(&self, rows: usize, cols: usize, data: &[f64]) -> Var<'_, T> {
-        self.leaf("constant_f64", rows, cols, data.len(), |v| {
-            v.iter_mut().zip(data).for_each(|(o, &d)| *o = T::cst(d))
-        })
+        self.leaf("constant_f64", rows, cols, data.iter().map(|&d| T::cst(d)))
     }
 
     /// A `1 × 1` constant.
@@ -285,9 +278,9 @@ impl<T: Scalar> Tape<T> {
         name: &str,
         rows: usize,
         cols: usize,
-        len: usize,
-        fill: impl FnOnce(&mut [T]),
+        data: impl ExactSizeIterator<Item = T>,
     ) -> Var<'_, T> {
+        let len = data.len();
         assert!(
             rows * cols == len,
             "{name}: shape {rows}x{cols} needs {} values, got {len}",
@@ -295,7 +288,7 @@ impl<T: Scalar> Tape<T> {
         );
         let mut inner = self.inner.borrow_mut();
         let mut value = inner.pool.stale(len);
-        fill(&mut value);
+        value.iter_mut().zip(data).for_each(|(v, d)| *v = d);
         let at = inner.inputs.len();
         let node = Node {
             rows,
@@ -312,20 +305,15 @@ impl<T: Scalar> Tape<T> {
     /// Appends the node `op(inputs)`, evaluated now.
     pub(crate) fn record<'t>(&'t self, op: Op<T>, inputs: &[Var<'t, T>]) -> Var<'t, T> {
         let rule = op.rule().expect("a recorded op has rules");
-        for v in inputs {
-            assert!(
-                std::ptr::eq(v.tape, self),
-                "{}: variables from different tapes",
-                rule.name()
-            );
-        }
+        assert!(
+            inputs.iter().all(|v| std::ptr::eq(v.tape, self)),
+            "{}: variables from different tapes",
+            rule.name()
+        );
+        let shapes: Vec<(usize, usize)> = inputs.iter().map(Var::shape).collect();
+        let (rows, cols) = rule.output_shape(&shapes);
         let mut guard = self.inner.borrow_mut();
         let inner = &mut *guard;
-        let shapes: Vec<(usize, usize)> = inputs
-            .iter()
-            .map(|v| inner.nodes[v.id].view().shape())
-            .collect();
-        let (rows, cols) = rule.output_shape(&shapes);
         let needs_grad = inputs.iter().any(|v| inner.nodes[v.id].needs_grad);
         let mut value = inner.pool.stale(rows * cols);
         // An elementwise function keeps its derivative, one per element.
@@ -375,9 +363,7 @@ impl<T: Scalar> Tape<T> {
             "backward_with: seed has {} values, output has {len}",
             seed.len()
         );
-        for a in inner.adj.drain(..) {
-            inner.pool.give(a);
-        }
+        inner.adj.drain(..).for_each(|a| inner.pool.give(a));
         for i in 0..=y.id {
             let node = &inner.nodes[i];
             let buf = match node.needs_grad {
@@ -395,21 +381,11 @@ impl<T: Scalar> Tape<T> {
                 continue;
             }
             inner.backward_node(i);
-            if inner.guard && inner.non_finite.is_none() {
-                // blame the op whose backward first wrote a non-finite adjoint
-                let node = &inner.nodes[i];
-                let bad = inner.inputs[node.inputs.clone()]
-                    .iter()
-                    .find_map(|&j| inner.adj[j].iter().position(|v| !v.all_finite()));
-                if let Some(element) = bad {
-                    inner.non_finite = Some(NonFinite {
-                        node: i,
-                        op: node.name(),
-                        element,
-                        in_backward: true,
-                    });
-                }
-            }
+            // blame the op whose backward first wrote a non-finite adjoint
+            inner.guard_check(i, true, |inner| {
+                let ids = &inner.inputs[inner.nodes[i].inputs.clone()];
+                ids.iter().find_map(|&j| first_bad(&inner.adj[j]))
+            });
         }
     }
 
@@ -444,8 +420,7 @@ impl<T: Scalar> Tape<T> {
 impl<'t, T: Scalar> Var<'t, T> {
     /// `(rows, cols)`.
     pub fn shape(&self) -> (usize, usize) {
-        let n = self.tape.node(self.id);
-        (n.rows, n.cols)
+        self.tape.node(self.id).view().shape()
     }
     /// Number of elements.
     pub fn len(&self) -> usize {
@@ -460,14 +435,9 @@ impl<'t, T: Scalar> Var<'t, T> {
     }
     /// The value of a `1 × 1` node.
     pub fn item(&self) -> T {
-        let n = self.tape.node(self.id);
-        assert!(
-            n.value.len() == 1,
-            "item: node is {}x{}, not 1x1",
-            n.rows,
-            n.cols
-        );
-        n.value[0]
+        let (r, c) = self.shape();
+        assert!(r * c == 1, "item: node is {r}x{c}, not 1x1");
+        self.tape.node(self.id).value[0]
     }
     /// The tape this variable lives on.
     pub fn tape(&self) -> &'t Tape<T> {

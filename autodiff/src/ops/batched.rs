@@ -4,7 +4,7 @@
 //! occupies `p·q` columns with `M(i, j)` at column `i + j·p`, so the one-form
 //! `α = [e1 e2]` is just `concat_cols(&[e1, e2])`.
 
-use crate::ops::Op;
+use crate::ops::{Op, add_into};
 use crate::par::for_rows;
 use crate::{CustomOp, Scalar, Var, View};
 
@@ -94,104 +94,76 @@ impl Batched {
         }
     }
 
-    /// Adds one row's contributions to `ga` (operand 0) or `gb` (operand 1).
+    /// Adds one row's contribution to the adjoint row `gx` of operand
+    /// `operand` (0 for `a`, 1 for `b`; `b` is empty for one-operand ops).
     #[inline(always)]
     fn backward_row<T: Scalar>(
         self,
+        operand: usize,
         (a, b, y, g): (&[T], &[T], &[T], &[T]),
-        ga: Option<&mut [T]>,
-        gb: Option<&mut [T]>,
+        gx: &mut [T],
     ) {
-        let add = |gx: &mut [T], c: &[T]| gx.iter_mut().zip(c).for_each(|(x, &z)| *x += z);
         let scaled =
             |gx: &mut [T], s: T, c: &[T]| gx.iter_mut().zip(c).for_each(|(x, &z)| *x += s * z);
         match self {
-            Batched::RowDot => {
-                if let Some(ga) = ga {
-                    scaled(ga, g[0], b);
-                }
-                if let Some(gb) = gb {
-                    scaled(gb, g[0], a);
-                }
-            }
-            Batched::Cross => {
-                if let Some(ga) = ga {
-                    add(ga, &cross(b, g));
-                }
-                if let Some(gb) = gb {
-                    add(gb, &cross(g, a));
+            Batched::RowDot => scaled(gx, g[0], if operand == 0 { b } else { a }),
+            Batched::Cross if operand == 0 => add_into(gx, &cross(b, g)),
+            Batched::Cross => add_into(gx, &cross(g, a)),
+            Batched::MatMul { p, q, r, ta } if operand == 0 => {
+                for i in 0..p {
+                    for l in 0..q {
+                        let mut s = T::zero();
+                        for j in 0..r {
+                            s += g[i + j * p] * b[l + j * q];
+                        }
+                        gx[Self::a_at(ta, p, q, i, l)] += s;
+                    }
                 }
             }
             Batched::MatMul { p, q, r, ta } => {
-                let at = |i, l| Self::a_at(ta, p, q, i, l);
-                if let Some(ga) = ga {
-                    for i in 0..p {
-                        for l in 0..q {
-                            let mut s = T::zero();
-                            for j in 0..r {
-                                s += g[i + j * p] * b[l + j * q];
-                            }
-                            ga[at(i, l)] += s;
+                for l in 0..q {
+                    for j in 0..r {
+                        let mut s = T::zero();
+                        for i in 0..p {
+                            s += a[Self::a_at(ta, p, q, i, l)] * g[i + j * p];
                         }
-                    }
-                }
-                if let Some(gb) = gb {
-                    for l in 0..q {
-                        for j in 0..r {
-                            let mut s = T::zero();
-                            for i in 0..p {
-                                s += a[at(i, l)] * g[i + j * p];
-                            }
-                            gb[l + j * q] += s;
-                        }
+                        gx[l + j * q] += s;
                     }
                 }
             }
             Batched::RowNorm => {
-                if let Some(ga) = ga
-                    && y[0] > T::zero()
-                {
-                    scaled(ga, g[0] / y[0], a);
+                if y[0] > T::zero() {
+                    scaled(gx, g[0] / y[0], a);
                 }
             }
             Batched::Transpose { p, q } => {
-                if let Some(ga) = ga {
-                    for i in 0..p {
-                        for j in 0..q {
-                            ga[i + j * p] += g[j + i * q];
-                        }
+                for i in 0..p {
+                    for j in 0..q {
+                        gx[i + j * p] += g[j + i * q];
                     }
                 }
             }
             Batched::Det2 => {
-                if let Some(ga) = ga {
-                    ga[0] += g[0] * a[3];
-                    ga[1] -= g[0] * a[2];
-                    ga[2] -= g[0] * a[1];
-                    ga[3] += g[0] * a[0];
-                }
+                gx[0] += g[0] * a[3];
+                gx[1] -= g[0] * a[2];
+                gx[2] -= g[0] * a[1];
+                gx[3] += g[0] * a[0];
             }
             Batched::Inv2 => {
-                if let Some(ga) = ga {
-                    let (y00, y10, y01, y11) = (y[0], y[1], y[2], y[3]);
-                    let (g00, g10, g01, g11) = (g[0], g[1], g[2], g[3]);
-                    // W = Ȳ Yᵀ
-                    let w00 = g00 * y00 + g01 * y01;
-                    let w10 = g10 * y00 + g11 * y01;
-                    let w01 = g00 * y10 + g01 * y11;
-                    let w11 = g10 * y10 + g11 * y11;
-                    // Yᵀ W
-                    ga[0] -= y00 * w00 + y10 * w10;
-                    ga[1] -= y01 * w00 + y11 * w10;
-                    ga[2] -= y00 * w01 + y10 * w11;
-                    ga[3] -= y01 * w01 + y11 * w11;
-                }
+                let (y00, y10, y01, y11) = (y[0], y[1], y[2], y[3]);
+                let (g00, g10, g01, g11) = (g[0], g[1], g[2], g[3]);
+                // W = Ȳ Yᵀ
+                let w00 = g00 * y00 + g01 * y01;
+                let w10 = g10 * y00 + g11 * y01;
+                let w01 = g00 * y10 + g01 * y11;
+                let w11 = g10 * y10 + g11 * y11;
+                // Yᵀ W
+                gx[0] -= y00 * w00 + y10 * w10;
+                gx[1] -= y01 * w00 + y11 * w10;
+                gx[2] -= y00 * w01 + y10 * w11;
+                gx[3] -= y01 * w01 + y11 * w11;
             }
-            Batched::Trace { k } => {
-                if let Some(ga) = ga {
-                    (0..k).for_each(|i| ga[i + i * k] += g[0]);
-                }
-            }
+            Batched::Trace { k } => (0..k).for_each(|i| gx[i + i * k] += g[0]),
         }
     }
 }
@@ -252,20 +224,13 @@ impl<T: Scalar> CustomOp<T> for Batched {
         grads: &mut [Option<&mut [T]>],
     ) {
         let w = y.len() / x[0].rows.max(1);
-        let rows = |r: usize| {
-            let out = r * w..(r + 1) * w;
-            (row(x, 0, r), row(x, 1, r), &y[out.clone()], &g[out])
-        };
         // One parallel pass per operand.
         for (k, gk) in grads.iter_mut().enumerate() {
             if let Some(gk) = gk.as_deref_mut() {
                 for_rows(gk, x[k].cols, |r, gr| {
-                    let (ga, gb) = if k == 0 {
-                        (Some(gr), None)
-                    } else {
-                        (None, Some(gr))
-                    };
-                    self.backward_row(rows(r), ga, gb);
+                    let out = r * w..(r + 1) * w;
+                    let rows = (row(x, 0, r), row(x, 1, r), &y[out.clone()], &g[out]);
+                    self.backward_row(k, rows, gr);
                 });
             }
         }

@@ -184,24 +184,14 @@ impl Unary {
                 let y = x.sqrt();
                 (y, T::cst(0.5) / y)
             }
-            // derivative 0 at 0
-            Unary::Abs => (
-                x.abs(),
-                if x > zero {
-                    one
-                } else if x < zero {
-                    -one
-                } else {
-                    zero
-                },
-            ),
+            Unary::Abs if x > zero => (x.abs(), one),
+            Unary::Abs if x < zero => (x.abs(), -one),
+            Unary::Abs => (x.abs(), zero), // at 0 (and NaN)
             Unary::Powi(0) => (x.powi(0), zero),
             Unary::Powi(n) => (x.powi(n), T::cst(n.into()) * x.powi(n - 1)),
             // derivative 1 where x ≥ m
-            Unary::ClampMin(m) => match T::cst(m) {
-                m if x < m => (m, zero),
-                _ => (x, one),
-            },
+            Unary::ClampMin(m) if x < T::cst(m) => (T::cst(m), zero),
+            Unary::ClampMin(_) => (x, one),
             Unary::Scale(c) => (x * T::cst(c), T::cst(c)),
             Unary::AddConst(c) => (x + T::cst(c), one),
             Unary::Recip => {

@@ -3,12 +3,16 @@
 //! constant dense matrix `A` applied as `Y = A X`. The backward rule of each is
 //! its transpose. Totals are summed in fixed blocks (bit-identical for any
 //! thread count).
+//!
+//! All but the sum and the dense product only move rows ([`RowMap`]): the
+//! forward pass copies them one way, the backward pass adds adjoint rows back.
 
+use std::ops::Range;
 use std::sync::Arc;
 
 use rayon::prelude::*;
 
-use crate::ops::Op;
+use crate::ops::{Op, add_into};
 use crate::par::{for_rows, sum};
 use crate::{CustomOp, Scalar, Var, View};
 
@@ -67,22 +71,88 @@ const DENSE_BLOCK: usize = 1024;
 
 /// The first `(position, index)` with an index outside `0..n`.
 fn out_of_range(idx: &[u32], n: usize) -> Option<(usize, u32)> {
-    idx.iter()
-        .copied()
-        .enumerate()
-        .find(|&(_, i)| i as usize >= n)
+    let j = idx.iter().position(|&i| i as usize >= n)?;
+    Some((j, idx[j]))
 }
 
-/// Calls `f(part, first row, first column)` for each part of a concatenation.
-fn parts<T>(x: &[View<'_, T>], rows_axis: bool, mut f: impl FnMut(usize, usize, usize)) {
-    let mut offset = 0;
-    for (p, v) in x.iter().enumerate() {
-        if rows_axis {
-            f(p, offset, 0);
-            offset += v.rows;
-        } else {
-            f(p, 0, offset);
-            offset += v.cols;
+/// How a row-moving op pairs rows: row `j` (`width` wide) of its *packed*
+/// array — the output of a gather or slice, each input of the other ops — is
+/// at flat index `start + stride·i` of the *spread* array on the other side,
+/// with `i = idx[j]` for a gather or scatter and `i = j` otherwise.
+#[derive(Clone, Copy)]
+struct RowMap<'a> {
+    start: usize,
+    stride: usize,
+    width: usize,
+    idx: Option<&'a [u32]>,
+}
+
+impl RowMap<'_> {
+    /// The elements of the spread array paired with packed row `j`.
+    fn at(self, j: usize) -> Range<usize> {
+        let s = self.start + self.stride * self.idx.map_or(j, |idx| idx[j] as usize);
+        s..s + self.width
+    }
+
+    /// `packed_j ⊕= spread[at(j)]` for every row `j`, in parallel; `op`
+    /// copies (`copy_from_slice`) or adds ([`add_into`]).
+    fn pull<T: Scalar>(
+        self,
+        packed: &mut [T],
+        spread: &[T],
+        op: impl Fn(&mut [T], &[T]) + Sync + Send,
+    ) {
+        for_rows(packed, self.width, |j, row| op(row, &spread[self.at(j)]));
+    }
+
+    /// `spread[at(j)] ⊕= packed_j` for every row `j`, in order of `j` (rows of
+    /// a scatter may land on the same place).
+    fn push<T: Scalar>(self, packed: &[T], spread: &mut [T], op: impl Fn(&mut [T], &[T])) {
+        // (`packed` is empty when `width` is 0)
+        for (j, row) in packed.chunks_exact(self.width.max(1)).enumerate() {
+            op(&mut spread[self.at(j)], row);
+        }
+    }
+}
+
+impl Linear {
+    /// The row maps of a row-moving op, one per input (none for the sum and
+    /// the dense product).
+    fn row_maps<'a, T>(&'a self, x: &[View<'_, T>]) -> Vec<RowMap<'a>> {
+        let cols = x[0].cols;
+        // (in field order)
+        let map = |start, stride, width, idx| RowMap {
+            start,
+            stride,
+            width,
+            idx,
+        };
+        match self {
+            Linear::Sum | Linear::Dense(_) => vec![],
+            Linear::Gather(idx) | Linear::ScatterAdd(idx, _) => vec![map(0, cols, cols, Some(idx))],
+            &Linear::Slice {
+                row0,
+                col0,
+                cols: w,
+                ..
+            } => vec![map(row0 * cols + col0, cols, w, None)],
+            Linear::Reshape(..) | Linear::ConcatRows | Linear::ConcatCols => {
+                // input `p` is the block of the output after those of inputs `..p`
+                let by_cols = matches!(self, Linear::ConcatCols);
+                let stride = if by_cols {
+                    x.iter().map(|v| v.cols).sum()
+                } else {
+                    cols
+                };
+                let mut start = 0;
+                x.iter()
+                    .map(|v| {
+                        let m = map(start, stride, v.cols, None);
+                        start += if by_cols { v.cols } else { v.rows * cols };
+                        m
+                    })
+                    .collect()
+            }
         }
     }
 }
@@ -170,44 +240,19 @@ impl<T: Scalar> CustomOp<T> for Linear {
 
     fn forward(&self, x: &[View<'_, T>], out: &mut [T], _: &mut Vec<T>) {
         let (xv, cols) = (x[0].data, x[0].cols);
+        let copy = <[T]>::copy_from_slice;
         match self {
             Linear::Sum => out[0] = sum(xv.len(), |i| xv[i]),
-            Linear::Gather(idx) => for_rows(out, cols, |j, row| {
-                row.copy_from_slice(x[0].row(idx[j] as usize));
-            }),
-            Linear::ScatterAdd(idx, _) => {
+            Linear::Gather(_) | Linear::Slice { .. } => self.row_maps(x)[0].pull(out, xv, copy),
+            Linear::ScatterAdd(..) => {
                 out.fill(T::zero());
-                for (j, &i) in idx.iter().enumerate() {
-                    let i = i as usize;
-                    for c in 0..cols {
-                        out[i * cols + c] += xv[j * cols + c];
-                    }
-                }
+                self.row_maps(x)[0].push(xv, out, add_into);
             }
-            &Linear::Slice {
-                row0,
-                col0,
-                cols: w,
-                ..
-            } => for_rows(out, w, |i, row| {
-                let s = (row0 + i) * cols + col0;
-                row.copy_from_slice(&xv[s..s + w]);
-            }),
-            Linear::Reshape(..) => out.copy_from_slice(xv),
+            Linear::Reshape(..) => out.copy_from_slice(xv), // (one block)
             Linear::ConcatRows | Linear::ConcatCols => {
-                let width = x.iter().map(|v| v.cols).sum::<usize>();
-                let width = if matches!(self, Linear::ConcatRows) {
-                    cols
-                } else {
-                    width
-                };
-                parts(x, matches!(self, Linear::ConcatRows), |p, r0, c0| {
-                    let v = x[p];
-                    for r in 0..v.rows {
-                        let s = (r0 + r) * width + c0;
-                        out[s..s + v.cols].copy_from_slice(v.row(r));
-                    }
-                });
+                for (v, m) in x.iter().zip(self.row_maps(x)) {
+                    m.push(v.data, out, copy);
+                }
             }
             Linear::Dense(a) => for_rows(out, cols, |i, row| {
                 row.fill(T::zero());
@@ -230,60 +275,20 @@ impl<T: Scalar> CustomOp<T> for Linear {
         grads: &mut [Option<&mut [T]>],
     ) {
         let cols = x[0].cols;
-        if let Linear::ConcatRows | Linear::ConcatCols = self {
-            let rows_axis = matches!(self, Linear::ConcatRows);
-            let width = if rows_axis {
-                cols
-            } else {
-                x.iter().map(|v| v.cols).sum()
-            };
-            return parts(x, rows_axis, |p, r0, c0| {
-                if let Some(gp) = grads[p].as_deref_mut() {
-                    let w = x[p].cols;
-                    for_rows(gp, w, |r, row| {
-                        let s = (r0 + r) * width + c0;
-                        row.iter_mut().zip(&g[s..s + w]).for_each(|(v, &y)| *v += y);
-                    });
-                }
-            });
+        // a row move's transpose: what the forward pass pulled is pushed back
+        let pulled = matches!(self, Linear::Gather(_) | Linear::Slice { .. });
+        for (m, gv) in self.row_maps(x).into_iter().zip(grads.iter_mut()) {
+            match gv.as_deref_mut() {
+                Some(gv) if pulled => m.push(g, gv, add_into),
+                Some(gv) => m.pull(gv, g, add_into),
+                None => {}
+            }
         }
-        let Some(gx) = grads[0].as_deref_mut() else {
-            return;
-        };
-        match self {
-            Linear::Sum => for_rows(gx, cols, |_, row| row.iter_mut().for_each(|v| *v += g[0])),
-            Linear::Gather(idx) => {
-                for (j, &i) in idx.iter().enumerate() {
-                    let i = i as usize;
-                    for c in 0..cols {
-                        gx[i * cols + c] += g[j * cols + c];
-                    }
-                }
+        match (self, grads[0].as_deref_mut()) {
+            (Linear::Sum, Some(gx)) => {
+                for_rows(gx, cols, |_, row| row.iter_mut().for_each(|v| *v += g[0]))
             }
-            Linear::ScatterAdd(idx, _) => for_rows(gx, cols, |j, row| {
-                let i = idx[j] as usize;
-                for (c, v) in row.iter_mut().enumerate() {
-                    *v += g[i * cols + c];
-                }
-            }),
-            &Linear::Slice {
-                row0,
-                col0,
-                rows,
-                cols: w,
-            } => {
-                for r in 0..rows {
-                    for c in 0..w {
-                        gx[(row0 + r) * cols + col0 + c] += g[r * w + c];
-                    }
-                }
-            }
-            Linear::Reshape(..) => for_rows(gx, cols, |r, row| {
-                for (c, v) in row.iter_mut().enumerate() {
-                    *v += g[r * cols + c];
-                }
-            }),
-            Linear::Dense(a) => {
+            (Linear::Dense(a), Some(gx)) => {
                 // Aᵀ Ȳ = Σ_blocks A_bᵀ Ȳ_b, blocks of rows combined in order.
                 let partial: Vec<Vec<T>> = (0..a.rows.div_ceil(DENSE_BLOCK))
                     .into_par_iter()
@@ -301,11 +306,9 @@ impl<T: Scalar> CustomOp<T> for Linear {
                         acc
                     })
                     .collect();
-                for p in partial {
-                    gx.iter_mut().zip(p).for_each(|(v, y)| *v += y);
-                }
+                partial.iter().for_each(|p| add_into(gx, p));
             }
-            Linear::ConcatRows | Linear::ConcatCols => unreachable!("handled above"),
+            _ => {} // a row move (done above) or no gradient needed
         }
     }
 }
@@ -366,10 +369,9 @@ impl<'t, T: Scalar> Var<'t, T> {
 }
 
 fn concat<'t, T: Scalar>(parts: &[Var<'t, T>], op: Linear) -> Var<'t, T> {
-    let name = CustomOp::<T>::name(&op);
-    let first = parts
-        .first()
-        .unwrap_or_else(|| panic!("{name}: no operands"));
+    let Some(first) = parts.first() else {
+        panic!("{}: no operands", CustomOp::<T>::name(&op));
+    };
     first.tape.record(Op::Linear(op), parts)
 }
 

@@ -41,3 +41,8 @@ impl<T: Scalar> Op<T> {
         })
     }
 }
+
+/// `dst += src`, element by element.
+pub(crate) fn add_into<T: Scalar>(dst: &mut [T], src: &[T]) {
+    dst.iter_mut().zip(src).for_each(|(d, &s)| *d += s);
+}
