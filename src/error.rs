@@ -179,6 +179,20 @@ pub enum Error {
         declared: usize,
         found: usize,
     },
+    /// The first line of an element reads as a line of the element before it: the header
+    /// declares fewer of those than the data holds.
+    #[error(
+        "{}: line {line}: expected the first {element} element, found a line of {previous} values: \
+         the header declares {declared} {previous} elements, the data has more",
+        .path.display()
+    )]
+    CountTooSmall {
+        path: PathBuf,
+        line: usize,
+        element: String,
+        previous: String,
+        declared: usize,
+    },
     /// A list declares a negative length.
     #[error("{}: {at}: negative list length {length}", .path.display())]
     NegativeLength {
@@ -236,6 +250,21 @@ pub enum Error {
     /// A model folder file (or a model's input) that is missing, unreadable or inconsistent.
     #[error("{}: {message}", .path.display())]
     Model { path: PathBuf, message: String },
+    /// A stage stopped by SIGINT ([`crate::problem::interrupt`]); its checkpoint (if the run
+    /// keeps one) holds the last iterate.
+    #[error(
+        "interrupted in {stage:?} after {iterations} iterations{}",
+        .checkpoint.as_ref().map(|p| format!("; the iterate is saved in {}", p.display())).unwrap_or_default()
+    )]
+    Interrupted {
+        stage: String,
+        iterations: usize,
+        checkpoint: Option<PathBuf>,
+    },
+    /// A run whose estimated memory is above the ceiling ([`crate::memory`]); refused before
+    /// it starts.
+    #[error("{message}")]
+    MemoryLimit { message: String },
 }
 
 impl Error {

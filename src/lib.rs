@@ -6,6 +6,7 @@ pub mod config;
 pub mod energy;
 pub mod error;
 pub mod eval;
+pub mod memory;
 pub mod mesh;
 pub mod model;
 pub mod npy;

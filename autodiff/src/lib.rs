@@ -38,11 +38,12 @@ mod ops;
 mod par;
 mod scalar;
 mod tape;
+mod var;
 
 pub use custom::{CustomOp, View};
 pub use dual::Dual;
 pub use function::{Function, gradient, hvp, value};
 pub use ops::DenseMatrix;
-pub use ops::linear::{concat_cols, concat_rows};
 pub use scalar::Scalar;
 pub use tape::{NonFinite, Tape, Var};
+pub use var::{concat_cols, concat_rows};

@@ -25,10 +25,10 @@ impl<T: Scalar> fmt::Debug for Var<'_, T> {
     }
 }
 
-struct Node<T> {
+pub(crate) struct Node<T> {
     rows: usize,
     cols: usize,
-    value: Vec<T>,
+    pub(crate) value: Vec<T>,
     /// What the op's forward pass kept for its backward pass.
     saved: Vec<T>,
     op: Op<T>,
@@ -39,7 +39,7 @@ struct Node<T> {
 }
 
 impl<T: Scalar> Node<T> {
-    fn view(&self) -> View<'_, T> {
+    pub(crate) fn view(&self) -> View<'_, T> {
         View {
             data: &self.value,
             rows: self.rows,
@@ -412,39 +412,7 @@ impl<T: Scalar> Tape<T> {
         }
     }
 
-    fn node(&self, id: usize) -> Ref<'_, Node<T>> {
+    pub(crate) fn node(&self, id: usize) -> Ref<'_, Node<T>> {
         Ref::map(self.inner.borrow(), |inner| &inner.nodes[id])
-    }
-}
-
-impl<'t, T: Scalar> Var<'t, T> {
-    /// `(rows, cols)`.
-    pub fn shape(&self) -> (usize, usize) {
-        self.tape.node(self.id).view().shape()
-    }
-    /// Number of elements.
-    pub fn len(&self) -> usize {
-        self.tape.node(self.id).value.len()
-    }
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
-    /// A copy of the value, row-major.
-    pub fn value(&self) -> Vec<T> {
-        self.tape.node(self.id).value.clone()
-    }
-    /// The value of a `1 × 1` node.
-    pub fn item(&self) -> T {
-        let (r, c) = self.shape();
-        assert!(r * c == 1, "item: node is {r}x{c}, not 1x1");
-        self.tape.node(self.id).value[0]
-    }
-    /// The tape this variable lives on.
-    pub fn tape(&self) -> &'t Tape<T> {
-        self.tape
-    }
-    /// Position of the node on its tape.
-    pub fn index(&self) -> usize {
-        self.id
     }
 }

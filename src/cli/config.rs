@@ -10,6 +10,7 @@ use elastica::Error;
 use elastica::config::{Config, ConfigError};
 use elastica::energy::Discretization;
 use elastica::energy::h2::H2Coefficients;
+use elastica::memory::{Estimate, Limit};
 use serde::Serialize;
 
 use super::run_output::{Run, Start};
@@ -73,17 +74,36 @@ pub(crate) struct RunArgs {
     /// No progress spinner.
     #[arg(long)]
     pub quiet: bool,
+    /// Refuse a run whose estimated peak memory is above this many GB (10⁹ bytes; default:
+    /// the memory available when the run starts).
+    #[arg(long, value_name = "GB", value_parser = positive_gb, allow_hyphen_values = true)]
+    memory_limit: Option<f64>,
 }
 
 impl RunArgs {
     /// Starts the run of `command` on `inputs` in `--out` (fresh, `--force` to replace an
     /// earlier one) or `--resume` ([`Run::start`]).
+    ///
+    /// `need` is the estimated peak memory of the solve ([`Estimate`]); with the picture of
+    /// `[output]` added, it must stay under `--memory-limit`, checked before anything is
+    /// written.
     pub(crate) fn start(
         &self,
         command: &str,
         inputs: &[&Path],
         config: Config,
+        need: Estimate,
     ) -> Result<Run, Error> {
+        let o = &config.output;
+        let need = match o.render {
+            // the frames and one panel for a target
+            true => need.picture(o.max_frames + 1, o.panel_width, o.panel_height),
+            false => need,
+        };
+        let limit = self
+            .memory_limit
+            .map_or_else(Limit::available, Limit::given);
+        need.check(&limit)?;
         let (dir, start) = match (&self.resume, &self.out) {
             (Some(dir), _) => (dir, Start::Resume),
             (None, Some(dir)) => (dir, Start::Fresh { force: self.force }),
@@ -109,6 +129,14 @@ impl RunArgs {
         apply(&mut config);
         config.validate()?;
         Ok(config)
+    }
+}
+
+/// A finite positive number of gigabytes.
+fn positive_gb(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(gb) if gb.is_finite() && gb > 0.0 => Ok(gb),
+        _ => Err(format!("{text:?} is not a positive number of gigabytes")),
     }
 }
 

@@ -13,6 +13,7 @@ use elastica::Error;
 use elastica::config::Config;
 use elastica::mesh::Mesh;
 
+use elastica::memory::Estimate;
 use elastica::model::encode::{Encoding, encode};
 use serde_json::json;
 
@@ -42,9 +43,12 @@ pub(crate) fn run(args: &Args, output: Output) -> CommandResult {
     })?;
     let scan = elastica::mesh::read_mesh(&args.scan)?;
     let (model, metric) = args.model.load(&config)?;
+    let need = Estimate::default()
+        .paths(1, config.encode.frames, model.template.n_faces())
+        .target(scan.n_faces());
     let run = args
         .run
-        .start("encode", &[&args.scan, &args.model.model], config)?;
+        .start("encode", &[&args.scan, &args.model.model], config, need)?;
     let config = run.config();
     let encoding = encode(&scan, &model, &metric, &config.encode(), &run.context())?;
     let result = encode_result(&args.scan, &scan, &args.model.model, &encoding, config)?;
@@ -78,9 +82,9 @@ pub(crate) fn encode_result(
     Ok(RunResult {
         paths: Vec::new(),
         panels: vec![
-            encoding.registered.clone(),
-            encoding.latent.clone(),
-            scan.clone(),
+            ("registered".into(), encoding.registered.clone()),
+            ("latent".into(), encoding.latent.clone()),
+            ("scan".into(), scan.clone()),
         ],
         meshes: vec![
             ("registered.ply".into(), encoding.registered.clone()),

@@ -22,7 +22,7 @@ pub(crate) struct Args {
 }
 
 pub(crate) fn run(args: &Args, output: Output) -> CommandResult {
-    let pair = start_pair("extrapolate", &args.pair)?;
+    let pair = start_pair("extrapolate", &args.pair, args.steps.saturating_add(1))?;
     let config = pair.run.config();
     let shot = extrapolate(
         &pair.a.resolved,

@@ -7,6 +7,7 @@ use std::path::PathBuf;
 use elastica::Error;
 use elastica::config::Config;
 use elastica::energy::h2::H2Metric;
+use elastica::memory::Estimate;
 use elastica::mesh::MeshPath;
 use elastica::problem::geodesic::{GeodesicResult, Parameterization, registered_geodesic};
 use elastica::problem::solve::SolveContext;
@@ -32,15 +33,21 @@ pub(crate) fn run(args: &Args, output: Output) -> CommandResult {
         &[args.start.clone(), args.end.clone()],
         config.discretization,
     )?;
+    let frames = config.geodesic.frames.iter().max().copied().unwrap_or(2);
+    let need = Estimate::default().paths(1, frames, ends.n_faces());
     let run = args
         .run
-        .start("geodesic", &[&args.start, &args.end], config)?;
+        .start("geodesic", &[&args.start, &args.end], config, need)?;
     let (_, geodesic) = solve(&ends, run.config(), &run.context())?;
     let path = MeshPath {
         faces: ends.faces,
         frames: geodesic.frames,
     };
-    let result = RunResult::path(path, geodesic.reports, geodesic.energy_terms);
+    let mut result = RunResult::path(path, geodesic.reports, geodesic.energy_terms);
+    if let Some((label, _)) = result.panels.last_mut() {
+        // the last frame is the given end
+        *label = "target".into();
+    }
     output.emit(&run.finish(result)?)
 }
 

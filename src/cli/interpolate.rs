@@ -29,7 +29,7 @@ pub(crate) struct Args {
 }
 
 pub(crate) fn run(args: &Args, output: Output) -> CommandResult {
-    let pair = start_pair("interpolate", &args.pair)?;
+    let pair = start_pair("interpolate", &args.pair, args.frames)?;
     let (config, ctx) = (pair.run.config(), pair.run.context());
     let ends = end_terms(&pair.a, &pair.b, config)?;
     let path = interpolate(

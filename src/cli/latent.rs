@@ -8,6 +8,7 @@ use elastica::Error;
 use elastica::config::Config;
 use elastica::energy::h2::H2Metric;
 use elastica::eval::evaluate;
+use elastica::memory::Estimate;
 use elastica::mesh::{Mesh, read_mesh};
 use elastica::model::Model;
 use elastica::model::interpolate::{Resolved, resolve};
@@ -60,15 +61,22 @@ pub(crate) struct Pair {
 }
 
 /// Loads the model, starts the run and resolves `a` and `b` under the run's configuration.
+/// `frames` is the length of the latent path the command computes (for the memory estimate).
 pub(crate) fn start_pair(
     command: &str,
     args: &PairArgs,
+    frames: usize,
 ) -> Result<Pair, Box<dyn std::error::Error>> {
     let config = args.run.resolve(|_| {})?;
     let (model, metric) = args.model.load(&config)?;
-    let run = args
-        .run
-        .start(command, &[&args.a, &args.b, &args.model.model], config)?;
+    let frames = frames.max(config.encode.frames);
+    let need = Estimate::default().paths(1, frames, model.template.n_faces());
+    let run = args.run.start(
+        command,
+        &[&args.a, &args.b, &args.model.model],
+        config,
+        need,
+    )?;
     let (config, ctx) = (run.config(), run.context());
     let a = resolve_file(&args.a, &model, &metric, config, &ctx)?;
     let b = resolve_file(&args.b, &model, &metric, config, &ctx)?;

@@ -16,6 +16,7 @@ use std::path::PathBuf;
 use elastica::Error;
 use elastica::config::Config;
 use elastica::eval::{chamfer, hausdorff};
+use elastica::memory::Estimate;
 use elastica::mesh::Mesh;
 use elastica::problem::matching::{MatchResult, match_meshes};
 use elastica::problem::prealign::Prealign;
@@ -52,9 +53,13 @@ pub(crate) fn run(args: &Args, output: Output) -> CommandResult {
     })?;
     let source = read_shape(&args.source, config.discretization)?;
     let target = elastica::mesh::read_mesh(&args.target)?;
+    let frames = config.matching.frames.iter().max().copied().unwrap_or(2);
+    let need = Estimate::default()
+        .paths(1, frames, source.n_faces())
+        .target(target.n_faces());
     let run = args
         .run
-        .start("match", &[&args.source, &args.target], config)?;
+        .start("match", &[&args.source, &args.target], config, need)?;
     let result = solve(&source, &target, run.config(), &run.context())?;
     output.emit(&run.finish(result)?)
 }
@@ -78,7 +83,7 @@ pub(crate) fn solve(
     } = match_meshes(source, target, metric, &config.matching(), ctx)?;
     let fit = fit_to_target(&path.mesh(path.n_frames() - 1), target)?;
     let mut result = RunResult::path(path, reports, energy_terms);
-    result.panels.push(target.clone());
+    result.panels.push(("target".into(), target.clone()));
     result.fidelity = Some(fidelity);
     result.extra.insert(
         "prealignment".to_string(),

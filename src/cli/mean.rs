@@ -11,6 +11,7 @@
 use std::path::{Path, PathBuf};
 
 use elastica::energy::latent::VertexSpace;
+use elastica::memory::Estimate;
 use elastica::mesh::geometry::FaceIndex;
 use elastica::mesh::path::mesh_of;
 use elastica::mesh::{Mesh, MeshPath, read_mesh};
@@ -55,7 +56,11 @@ pub(crate) fn run(args: &Args, output: Output) -> CommandResult {
         .chain(&args.template)
         .map(|p| p.as_path())
         .collect();
-    let run = args.run.start("mean", &inputs, config)?;
+    let mut need = Estimate::default().paths(samples.len(), config.mean.frames, template.n_faces());
+    if !registered {
+        need = need.target(samples.iter().map(Mesh::n_faces).sum());
+    }
+    let run = args.run.start("mean", &inputs, config, need)?;
     let config = run.config();
     let n = template.n_vertices();
     let metric = config.metric(&template.faces, n)?;
@@ -88,8 +93,8 @@ pub(crate) fn run(args: &Args, output: Output) -> CommandResult {
         })
         .collect();
     let mean_mesh = mesh_of(&template.faces, &mean.mean);
-    let mut panels = vec![mean_mesh.clone()];
-    panels.extend(samples);
+    let mut panels = vec![("mean".to_string(), mean_mesh.clone())];
+    panels.extend((1..).map(|k| format!("sample {k}")).zip(samples));
     let result = RunResult {
         paths,
         meshes: vec![("mean.ply".into(), mean_mesh)],

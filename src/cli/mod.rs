@@ -153,7 +153,84 @@ pub fn main() -> ExitCode {
         Err(error) => {
             let message = error.to_string().replace(['\n', '\r'], " ");
             eprintln!("elastica: error: {message}");
-            ExitCode::FAILURE
+            match error.downcast_ref::<elastica::Error>() {
+                Some(elastica::Error::Interrupted { .. }) => {
+                    let args: Vec<String> = std::env::args().collect();
+                    eprintln!("elastica: resume with: {}", resume_command(&args));
+                    ExitCode::from(130)
+                }
+                _ => ExitCode::FAILURE,
+            }
         }
+    }
+}
+
+/// The command line that continues the interrupted run of `args` (the program's arguments):
+/// the same, with `--out DIR` as `--resume DIR` and without the flags `--resume` takes from the
+/// run folder (`--config`, `--coeffs`, `--discretization`, `--solver`, `--force`).
+fn resume_command(args: &[String]) -> String {
+    const DROPPED: [&str; 4] = ["--config", "--coeffs", "--discretization", "--solver"];
+    let mut out = Vec::new();
+    let mut args = args.iter();
+    while let Some(arg) = args.next() {
+        let (flag, inline) = match arg.split_once('=') {
+            Some((flag, value)) if flag.starts_with("--") => (flag, Some(value.to_string())),
+            _ => (arg.as_str(), None),
+        };
+        let mut value = || inline.clone().or_else(|| args.next().cloned());
+        match flag {
+            "--out" => out.extend(["--resume".to_string(), value().unwrap_or_default()]),
+            "--force" => {}
+            f if DROPPED.contains(&f) => drop(value()),
+            _ => out.push(arg.clone()),
+        }
+    }
+    out.iter()
+        .map(|a| shell_word(a))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// `word` quoted for a POSIX shell where it needs it.
+fn shell_word(word: &str) -> String {
+    let plain = |c: char| c.is_ascii_alphanumeric() || "_-./=:,+@%".contains(c);
+    match !word.is_empty() && word.chars().all(plain) {
+        true => word.to_string(),
+        false => format!("'{}'", word.replace('\'', "'\\''")),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::resume_command;
+
+    #[test]
+    fn the_resume_command_replaces_out_and_drops_what_the_folder_holds() {
+        let args: Vec<String> = [
+            "elastica",
+            "geodesic",
+            "a b.ply",
+            "c.ply",
+            "--out=run",
+            "--config",
+            "x.toml",
+            "--force",
+            "--solver",
+            "newton",
+            "--quiet",
+        ]
+        .map(String::from)
+        .to_vec();
+        assert_eq!(
+            resume_command(&args),
+            "elastica geodesic 'a b.ply' c.ply --resume run --quiet"
+        );
+        let again: Vec<String> = ["elastica", "match", "s.ply", "t.ply", "--resume", "it's"]
+            .map(String::from)
+            .to_vec();
+        assert_eq!(
+            resume_command(&again),
+            "elastica match s.ply t.ply --resume 'it'\\''s'"
+        );
     }
 }

@@ -16,7 +16,7 @@ use std::time::Instant;
 use elastica::error::Error;
 use elastica::model::build::{BuildConfig, BuildRecord, ExplainedVariance, TrainingSet, build};
 use elastica::model::io::{BASIS_NPY, CODES_NPY, MODEL_JSON, TEMPLATE_PLY};
-use elastica::render::{RgbImage, write_png};
+use elastica::render::canvas::Canvas;
 use serde::Serialize;
 
 use super::resume::io;
@@ -326,72 +326,10 @@ pub(crate) fn prepare_out(dir: &Path, command: &str, force: bool) -> Result<(), 
     std::fs::remove_file(&report_path).map_err(|e| io(&report_path, e))
 }
 
-/// A white RGB canvas with lines, rectangles and 8 × 8 text (clipped to the picture).
-struct Canvas {
-    width: i64,
-    height: i64,
-    pixels: Vec<u8>,
-}
-
 const BLACK: [u8; 3] = [0, 0, 0];
 const GREY: [u8; 3] = [190, 190, 190];
 const POSE_COLOUR: [u8; 3] = [31, 119, 180];
 const SHAPE_COLOUR: [u8; 3] = [214, 39, 40];
-
-impl Canvas {
-    fn new(width: i64, height: i64) -> Self {
-        Canvas {
-            width,
-            height,
-            pixels: vec![255; (3 * width * height) as usize],
-        }
-    }
-
-    fn dot(&mut self, x: i64, y: i64, colour: [u8; 3]) {
-        if (0..self.width).contains(&x) && (0..self.height).contains(&y) {
-            let k = (3 * (y * self.width + x)) as usize;
-            self.pixels[k..k + 3].copy_from_slice(&colour);
-        }
-    }
-
-    /// A 2-pixel wide segment, sampled at unit steps along its longer axis.
-    fn line(&mut self, (x0, y0): (f64, f64), (x1, y1): (f64, f64), colour: [u8; 3]) {
-        let steps = (x1 - x0).abs().max((y1 - y0).abs()).ceil().max(1.0) as i64;
-        for s in 0..=steps {
-            let t = s as f64 / steps as f64;
-            let (x, y) = (x0 + t * (x1 - x0), y0 + t * (y1 - y0));
-            for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
-                self.dot(x as i64 + dx, y as i64 + dy, colour);
-            }
-        }
-    }
-
-    fn rect(&mut self, x: i64, y: i64, w: i64, h: i64, colour: [u8; 3]) {
-        for yy in y..y + h {
-            for xx in x..x + w {
-                self.dot(xx, yy, colour);
-            }
-        }
-    }
-
-    /// `text` with its top-left corner at `(x, y)`, 8 pixels per character (ASCII).
-    fn text(&mut self, x: i64, y: i64, text: &str, colour: [u8; 3]) {
-        for (k, c) in text.chars().enumerate() {
-            let code = if c.is_ascii() {
-                c as usize
-            } else {
-                '?' as usize
-            };
-            for (row, bits) in font8x8::legacy::BASIC_LEGACY[code].iter().enumerate() {
-                for col in 0..8 {
-                    if bits >> col & 1 == 1 {
-                        self.dot(x + 8 * k as i64 + col, y + row as i64, colour);
-                    }
-                }
-            }
-        }
-    }
-}
 
 /// Lowest decade of the plot's y axis: unexplained fractions below it are drawn at it.
 const FLOOR_DECADE: i32 = -8;
@@ -402,7 +340,7 @@ const FLOOR_DECADE: i32 = -8;
 fn variance_png(record: &BuildRecord, path: &Path) -> Result<(), Error> {
     let (width, height) = (760i64, 420i64);
     let (left, right, top, bottom) = (72.0, width as f64 - 24.0, 40.0, height as f64 - 48.0);
-    let mut canvas = Canvas::new(width, height);
+    let mut canvas = Canvas::new(width as usize, height as usize);
     let parts = [
         ("pose", &record.pose, POSE_COLOUR),
         ("shape", &record.shape, SHAPE_COLOUR),
@@ -476,12 +414,5 @@ fn variance_png(record: &BuildRecord, path: &Path) -> Result<(), Error> {
             BLACK,
         );
     }
-    write_png(
-        &RgbImage {
-            width: width as u32,
-            height: height as u32,
-            pixels: canvas.pixels,
-        },
-        path,
-    )
+    canvas.write(path)
 }

@@ -13,7 +13,8 @@ use elastica::config::Config;
 use elastica::energy::h2::H2Terms;
 use elastica::mesh::io::{PlyEncoding, ply};
 use elastica::mesh::{Mesh, MeshPath, write_mesh};
-use elastica::problem::solve::{Checkpoint, Fidelity, SolveContext, StageReport};
+use elastica::problem::interrupt;
+use elastica::problem::solve::{Checkpoint, Fidelity, SolveContext, StageCount, StageReport};
 use elastica::render::{RenderOptions, Series, energy_svg, render_path_png};
 use serde::Serialize;
 
@@ -35,8 +36,8 @@ pub(crate) struct RunResult {
     pub meshes: Vec<(String, Mesh)>,
     /// Arrays written as `DIR/<name>` (`.npy`, `f8`): name, shape, values in C order.
     pub arrays: Vec<(String, Vec<usize>, Vec<f64>)>,
-    /// What `path.png` shows, left to right.
-    pub panels: Vec<Mesh>,
+    /// What `path.png` shows, left to right, with the panels' captions.
+    pub panels: Vec<(String, Mesh)>,
     pub reports: Vec<StageReport>,
     /// H2 energy terms of the result (summed over its paths), as the problem computed them;
     /// `None` where the result is not a path of the H2 metric.
@@ -44,6 +45,16 @@ pub(crate) struct RunResult {
     pub fidelity: Option<Fidelity>,
     /// Command-specific entries of `report.json`.
     pub extra: serde_json::Map<String, serde_json::Value>,
+}
+
+/// Captions of the `n` frames of a path: `source`, then `t = k/(n−1)` (`t = 0.50`).
+pub(crate) fn time_labels(n: usize) -> Vec<String> {
+    (0..n)
+        .map(|k| match k {
+            0 => "source".to_string(),
+            _ => format!("t = {:.2}", k as f64 / (n - 1) as f64),
+        })
+        .collect()
 }
 
 impl RunResult {
@@ -56,7 +67,10 @@ impl RunResult {
     ) -> Self {
         RunResult {
             energy_terms,
-            panels: path.meshes(),
+            panels: time_labels(path.n_frames())
+                .into_iter()
+                .zip(path.meshes())
+                .collect(),
             paths: vec![OutputPath {
                 subdir: String::new(),
                 path,
@@ -161,6 +175,8 @@ pub(crate) struct Run {
     config: Config,
     marker: Marker,
     store: Arc<StageFiles>,
+    /// One count for every solve of the run (`stage i/n` in the progress).
+    stages: Arc<StageCount>,
     quiet: bool,
     started: Instant,
 }
@@ -200,11 +216,14 @@ impl Run {
         };
         let resume = start == Start::Resume;
         let store = StageFiles::new(dir, dir.join("checkpoint.json"), resume)?;
+        // from here on the first Ctrl-C stops the running stage and keeps its checkpoint
+        interrupt::install()?;
         Ok(Run {
             dir: dir.to_path_buf(),
             config,
             marker,
             store: Arc::new(store),
+            stages: Arc::default(),
             quiet,
             started: Instant::now(),
         })
@@ -224,6 +243,7 @@ impl Run {
                 every,
             }),
             store: Some(self.store.clone()),
+            stages: self.stages.clone(),
         }
     }
 
@@ -271,13 +291,16 @@ impl Run {
         let output = &self.config.output;
         if output.render && !result.panels.is_empty() {
             let png = self.dir.join("path.png");
+            let (labels, meshes): (Vec<String>, Vec<&Mesh>) =
+                result.panels.iter().map(|(l, m)| (l.clone(), m)).unzip();
             let options = RenderOptions {
                 panel_width: output.panel_width,
                 panel_height: output.panel_height,
                 max_frames: Some(output.max_frames),
+                labels,
                 ..RenderOptions::default()
             };
-            write_whole(&png, |tmp| render_path_png(&result.panels, tmp, &options))?;
+            write_whole(&png, |tmp| render_path_png(&meshes, tmp, &options))?;
             files.push(self.relative(&png));
         }
         files.push("report.json".into());

@@ -17,9 +17,10 @@ use elastica::Error;
 use elastica::config::Config;
 use elastica::energy::h2::H2Metric;
 use elastica::energy::latent::VertexSpace;
+use elastica::memory::Estimate;
 use elastica::mesh::{MeshPath, read_path};
-use elastica::problem::shooting::{initial_velocity, shoot};
-use elastica::problem::solve::StageReport;
+use elastica::problem::shooting::{initial_velocity, shoot_with};
+use elastica::problem::solve::{SolveContext, StageReport};
 
 use super::config::RunArgs;
 use super::inputs::{check_shape, read_registered};
@@ -77,7 +78,12 @@ pub(crate) fn run(args: &Args, output: Output) -> CommandResult {
         .chain(second)
         .map(|p| p.as_path())
         .collect();
-    let run = args.run.start("shoot", &inputs, config)?;
+    let mut frames = config.shooting.steps.saturating_add(1);
+    if args.towards.is_some() {
+        frames = frames.max(config.geodesic.frames.iter().max().copied().unwrap_or(2));
+    }
+    let need = Estimate::default().paths(1, frames, pair.n_faces());
+    let run = args.run.start("shoot", &inputs, config, need)?;
     let config = run.config();
     let start = pair.frame(0);
     let (metric, velocity, reports, geodesic) = if args.velocity.is_some() {
@@ -88,7 +94,15 @@ pub(crate) fn run(args: &Args, output: Output) -> CommandResult {
         let velocity = initial_velocity(&geodesic.frames);
         (metric, velocity, geodesic.reports, Some(geodesic.frames))
     };
-    let mut result = solve(&metric, &pair.faces, start, &velocity, config, reports)?;
+    let mut result = solve(
+        &metric,
+        &pair.faces,
+        start,
+        &velocity,
+        config,
+        reports,
+        &run.context(),
+    )?;
     if let Some(frames) = geodesic {
         result.paths.push(OutputPath {
             subdir: "geodesic".into(),
@@ -124,11 +138,12 @@ pub(crate) fn solve(
     velocity: &[f64],
     config: &Config,
     mut reports: Vec<StageReport>,
+    ctx: &SolveContext,
 ) -> Result<RunResult, Error> {
     let map = VertexSpace {
         n_vertices: start.len() / 3,
     };
-    let shot = shoot(metric, &map, start, velocity, &config.shooting)?;
+    let shot = shoot_with(metric, &map, start, velocity, &config.shooting, ctx)?;
     reports.extend(shot.reports);
     let path = MeshPath {
         faces: faces.to_vec(),

@@ -7,6 +7,7 @@
 use std::path::{Path, PathBuf};
 
 use elastica::Error;
+use elastica::memory::Estimate;
 use elastica::mesh::MeshPath;
 use elastica::model::transfer::transfer;
 
@@ -58,7 +59,9 @@ pub(crate) fn run(args: &Args, output: Output) -> CommandResult {
     let files = frame_files(&args.motion)?;
     let mut inputs: Vec<&Path> = vec![&args.model.model, &args.shape];
     inputs.extend(files.iter().map(PathBuf::as_path));
-    let run = args.run.start("transfer", &inputs, config)?;
+    // the frames are encoded one after the other
+    let need = Estimate::default().paths(1, config.encode.frames, model.template.n_faces());
+    let run = args.run.start("transfer", &inputs, config, need)?;
     let (config, ctx) = (run.config(), run.context());
     let shape = resolve_file(&args.shape, &model, &metric, config, &ctx)?;
     let motion = files

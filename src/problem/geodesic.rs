@@ -276,6 +276,7 @@ pub fn registered_geodesic<E: PathEnergy>(
     ctx: &SolveContext,
 ) -> Result<GeodesicResult, Error> {
     config.validate()?;
+    ctx.plan_stages(config.frames.len());
     let mut reports = Vec::new();
     let mut previous: Option<(RegisteredGeodesic<'_, E>, Vec<f64>)> = None;
     for &n_frames in &config.frames {

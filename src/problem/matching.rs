@@ -390,6 +390,10 @@ impl<E: PathEnergy, B: Fn(&Mesh) -> Result<E, Error>> Stages<'_, B> {
             sigma: stage.sigma,
             ..self.base
         };
+        self.ctx.note(&format!(
+            "{label}: building the target's varifold ({} faces)",
+            self.target.n_faces()
+        ));
         let target_v = VarifoldTarget::new(self.target, params)?;
         let source_v = if config.symmetric {
             Some(VarifoldTarget::new(&state.source, params)?)
@@ -506,20 +510,33 @@ where
 
     let poses: Vec<Option<Prealignment>> = match config.prealign {
         Prealign::None => vec![None],
-        mode => prealign_candidates(
-            source,
-            target,
-            &PrealignOptions {
-                similarity: mode == Prealign::Similarity,
-                varifold: base,
-                candidates: config.prealign_candidates,
-                ..PrealignOptions::default()
-            },
-        )?
-        .into_iter()
-        .map(Some)
-        .collect(),
+        mode => {
+            ctx.note(&format!(
+                "pre-aligning the source ({} faces) to the target ({} faces)",
+                source.n_faces(),
+                target.n_faces()
+            ));
+            prealign_candidates(
+                source,
+                target,
+                &PrealignOptions {
+                    similarity: mode == Prealign::Similarity,
+                    varifold: base,
+                    candidates: config.prealign_candidates,
+                    ..PrealignOptions::default()
+                },
+            )?
+            .into_iter()
+            .map(Some)
+            .collect()
+        }
     };
+    ctx.plan_stages(
+        poses.len() * selection.len()
+            + rest.len()
+            + config.multires_levels
+            + config.frames.len().saturating_sub(1),
+    );
     let several = poses.len() > 1;
     let mut states = Vec::with_capacity(poses.len());
     let mut candidates = Vec::new();

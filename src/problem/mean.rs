@@ -220,6 +220,7 @@ pub fn karcher_mean<E: PathEnergy, M: FrameMap>(
         .collect();
     let mut reports = Vec::new();
     let mut last = None;
+    ctx.plan_stages(stages.len());
     for (k, stage) in stages.iter().enumerate() {
         let (ends, fidelity): (&[Vec<f64>], _) = match (samples, stage) {
             (Samples::Registered(ends), _) => (ends, None),

@@ -2,6 +2,7 @@
 //! the tape over them, and a solve by any solver of `solvers`.
 
 pub mod geodesic;
+pub mod interrupt;
 pub mod matching;
 pub mod mean;
 pub mod path;

@@ -7,6 +7,7 @@ use std::cell::RefCell;
 use std::path::PathBuf;
 use std::rc::Rc;
 use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use autodiff::Function;
@@ -19,6 +20,7 @@ use solvers::{
 
 use crate::error::Error;
 use crate::objective::TapeObjective;
+use crate::problem::interrupt::{self, Watch};
 use crate::problem::progress::Progress;
 
 /// Which solver runs a stage and when it stops (defaults: L-BFGS, m = 10,
@@ -68,12 +70,48 @@ pub struct Checkpoint {
 /// What the caller wants to see while solving.
 #[derive(Clone, Debug, Default)]
 pub struct SolveContext {
-    /// Show a progress spinner on stderr (it hides itself when stderr is not a terminal).
+    /// Show the progress of every stage on stderr ([`Progress`]).
     pub progress: bool,
     /// Write the iterate every few iterations.
     pub checkpoint: Option<Checkpoint>,
     /// Replays stages completed by an earlier run and resumes an interrupted one.
     pub store: Option<Arc<dyn StageStore>>,
+    /// Numbers the stages for the progress display.
+    pub stages: Arc<StageCount>,
+}
+
+impl SolveContext {
+    /// Announces `n` more stages (a problem, before it runs its schedule), so that the progress
+    /// display shows `stage i/n`.
+    pub fn plan_stages(&self, n: usize) {
+        self.stages.planned.fetch_add(n, Ordering::Relaxed);
+    }
+
+    /// Prints `what` (a long step outside the solvers) on stderr when progress is shown.
+    pub fn note(&self, what: &str) {
+        if self.progress {
+            eprintln!("{what}");
+        }
+    }
+}
+
+/// The stages started so far and those announced by [`SolveContext::plan_stages`].
+#[derive(Debug, Default)]
+pub struct StageCount {
+    started: AtomicUsize,
+    planned: AtomicUsize,
+}
+
+impl StageCount {
+    /// Counts a stage that starts and names it `stage i/n label` (`stage i label` when the
+    /// count was not announced).
+    pub(crate) fn next(&self, label: &str) -> String {
+        let i = self.started.fetch_add(1, Ordering::Relaxed) + 1;
+        match self.planned.load(Ordering::Relaxed) {
+            n if n >= i => format!("stage {i}/{n} {label}"),
+            _ => format!("stage {i} {label}"),
+        }
+    }
 }
 
 /// How [`run_stage`] starts a stage, as a [`StageStore`] decides.
@@ -209,13 +247,19 @@ struct CheckpointWriter {
     error: Option<Error>,
 }
 
+impl CheckpointWriter {
+    /// Writes the last evaluated point as the checkpoint after `iteration` iterations.
+    fn write(&self, iteration: usize) -> Result<(), Error> {
+        write_checkpoint(&self.checkpoint.path, iteration, &self.last.borrow())
+    }
+}
+
 impl Observer for CheckpointWriter {
     fn observe(&mut self, r: &IterRecord) -> Control {
         if r.iteration == 0 || !r.iteration.is_multiple_of(self.checkpoint.every) {
             return Control::Continue;
         }
-        let x = self.last.borrow();
-        match write_checkpoint(&self.checkpoint.path, r.iteration, &x) {
+        match self.write(r.iteration) {
             Ok(()) => Control::Continue,
             Err(e) => {
                 self.error = Some(e);
@@ -367,6 +411,7 @@ pub fn run_stage_with<F: Function>(
         hessian,
     } = aids;
     let start = Instant::now();
+    let shown = ctx.stages.next(stage);
     let x0: Cow<[f64]> = match ctx.store.as_ref().map(|s| s.start(stage, f.dim())) {
         Some(Err(e)) => return Err(e),
         Some(Ok(StageStart::Done(x, report))) => return Ok((x, *report)),
@@ -415,14 +460,17 @@ pub fn run_stage_with<F: Function>(
         ),
     };
     let mut history = History::new();
-    let mut progress = ctx.progress.then(|| Progress::new(stage));
+    let mut progress = ctx
+        .progress
+        .then(|| Progress::new(&shown, config.max_iterations));
     let mut writer = ctx.checkpoint.clone().map(|checkpoint| CheckpointWriter {
         checkpoint,
         last,
         error: None,
     });
     let report = {
-        let mut observers = Observers::new().with(&mut history);
+        let mut watch = Watch;
+        let mut observers = Observers::new().with(&mut history).with(&mut watch);
         if let Some(p) = progress.as_mut() {
             observers = observers.with(p);
         }
@@ -441,8 +489,23 @@ pub fn run_stage_with<F: Function>(
             (None, None) => unreachable!("a stage has a solver"),
         }
     };
-    if let Some(e) = writer.and_then(|w| w.error) {
-        return Err(e);
+    if let Some(p) = progress {
+        p.finish(report.stop_reason.as_str(), report.iterations, report.value);
+    }
+    if let Some(mut w) = writer {
+        if let Some(e) = w.error.take() {
+            return Err(e);
+        }
+        if interrupt::requested() {
+            w.write(report.iterations)?;
+        }
+    }
+    if interrupt::requested() {
+        return Err(Error::Interrupted {
+            stage: stage.to_string(),
+            iterations: report.iterations,
+            checkpoint: ctx.checkpoint.as_ref().map(|c| c.path.clone()),
+        });
     }
     let result = (
         report.x.clone(),

@@ -24,6 +24,7 @@
 //!   centre. Triangles are filled by the top-left rule, so neighbours meet without cracks.
 
 mod camera;
+pub mod canvas;
 pub mod plot;
 mod raster;
 mod shade;
@@ -36,6 +37,7 @@ use rayon::prelude::*;
 use crate::error::Error;
 use crate::mesh::Mesh;
 use camera::Projection;
+use canvas::Canvas;
 use raster::{MAX_SIDE, Panel};
 
 pub use plot::{Series, energy_svg, energy_svg_text};
@@ -79,6 +81,9 @@ pub struct RenderOptions {
     pub front_colour: [u8; 3],
     /// Colour of triangles seen from behind.
     pub back_colour: [u8; 3],
+    /// A caption per frame (e.g. `source`, `t = 0.50`, `target`), drawn at the top left of its
+    /// panel; empty: none.
+    pub labels: Vec<String>,
 }
 
 impl Default for RenderOptions {
@@ -96,6 +101,7 @@ impl Default for RenderOptions {
             gap_colour: [200, 200, 200],
             front_colour: [175, 195, 225],
             back_colour: [225, 95, 70],
+            labels: Vec::new(),
         }
     }
 }
@@ -151,6 +157,12 @@ pub fn render_path<M: Borrow<Mesh> + Sync>(
     if frames.is_empty() {
         return Err(DrawProblem::NoFrames);
     }
+    if !options.labels.is_empty() && options.labels.len() != frames.len() {
+        return Err(DrawProblem::BadOption {
+            option: "labels",
+            reason: "give one label per frame, or none",
+        });
+    }
     for (frame, mesh) in frames.iter().enumerate() {
         mesh.borrow()
             .validate()
@@ -194,12 +206,26 @@ pub fn render_path<M: Borrow<Mesh> + Sync>(
             pixels[start..start + row].copy_from_slice(source);
         }
     }
-    Ok(RgbImage {
+    let image = RgbImage {
         width: width as u32,
         height: h,
         pixels,
-    })
+    };
+    if options.labels.is_empty() {
+        return Ok(image);
+    }
+    let mut canvas = Canvas::on(image);
+    for (k, &s) in shown.iter().enumerate() {
+        let (x, label) = ((k * stride / 3) as i64, &options.labels[s]);
+        let chars = label.chars().count() as i64;
+        canvas.rect(x + 4, 4, 8 * chars + 6, 14, options.background);
+        canvas.text(x + 7, 7, label, LABEL_COLOUR);
+    }
+    Ok(canvas.into_image())
 }
+
+/// Colour of the panels' captions.
+const LABEL_COLOUR: [u8; 3] = [40, 40, 40];
 
 /// [`render_path`], written to `path` as an 8-bit RGB PNG.
 pub fn render_path_png<M: Borrow<Mesh> + Sync>(

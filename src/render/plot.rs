@@ -25,6 +25,8 @@ const LEFT: f64 = 84.0;
 const RIGHT: f64 = WIDTH - 24.0;
 const TOP: f64 = 64.0;
 const BOTTOM: f64 = HEIGHT - 56.0;
+/// Horizontal pixels a stage number over the plot needs (narrower stages go unnumbered there).
+const STAGE_NUMBER_ROOM: f64 = 16.0;
 /// Ratio max/min above which positive values get a log axis (more than two decades).
 const LOG_RATIO: f64 = 100.0;
 /// Stage colours, reused cyclically.
@@ -110,8 +112,9 @@ pub fn energy_svg_text(series: &[Series], title: &str) -> Result<String, DrawPro
         (TOP + BOTTOM) / 2.0
     );
 
-    // stages: separator, label, curve
+    // stages: separator, number (where it has room), curve; the legend names the numbers
     let mut offset = 0;
+    let mut numbered = f64::NEG_INFINITY;
     for (s, stage) in series.iter().enumerate() {
         let colour = PALETTE[s % PALETTE.len()];
         let n = stage.values.len();
@@ -125,12 +128,15 @@ pub fn energy_svg_text(series: &[Series], title: &str) -> Result<String, DrawPro
                  stroke=\"#777\" stroke-dasharray=\"4 3\"/>\n"
             );
         }
-        svg += &format!(
-            "<text x=\"{:.2}\" y=\"{:.1}\" fill=\"{colour}\" font-size=\"11\">{}</text>\n",
-            start + 3.0,
-            TOP - 6.0,
-            escape(&stage.label)
-        );
+        if start - numbered >= STAGE_NUMBER_ROOM {
+            numbered = start;
+            svg += &format!(
+                "<text x=\"{:.2}\" y=\"{:.1}\" fill=\"{colour}\" font-size=\"11\">{}</text>\n",
+                start + 3.0,
+                TOP - 6.0,
+                s + 1
+            );
+        }
         let points: Vec<String> = stage
             .values
             .iter()
@@ -151,7 +157,8 @@ pub fn energy_svg_text(series: &[Series], title: &str) -> Result<String, DrawPro
     // legend, top right inside the plot
     let longest = series
         .iter()
-        .map(|s| s.label.chars().count())
+        .enumerate()
+        .map(|(s, stage)| legend_entry(s, stage).chars().count())
         .max()
         .unwrap_or(0);
     let (legend_w, row) = (36.0 + 7.0 * longest as f64, 16.0);
@@ -172,11 +179,16 @@ pub fn energy_svg_text(series: &[Series], title: &str) -> Result<String, DrawPro
             lx + 26.0,
             lx + 30.0,
             y + 4.0,
-            escape(&stage.label)
+            escape(&legend_entry(s, stage))
         );
     }
     svg += "</svg>\n";
     Ok(svg)
+}
+
+/// `2  label`: the stage's number over the plot, and its label.
+fn legend_entry(s: usize, stage: &Series) -> String {
+    format!("{}  {}", s + 1, stage.label)
 }
 
 /// The y axis: a value range mapped to `[0, 1]`.

@@ -1,11 +1,10 @@
-//! The pictures of a retrieval run, as 8-bit RGB PNGs (written by [`crate::render::write_png`]):
+//! The pictures of a retrieval run, as 8-bit RGB PNGs (drawn on a [`Canvas`]):
 //! the nearest-neighbour confusion matrix and the 2-D classical MDS embedding coloured by class.
-//! Text is drawn with the 8 × 8 bitmap font of `font8x8` (ASCII; other characters show as `?`).
 
 use std::path::Path;
 
 use crate::error::Error;
-use crate::render::{RgbImage, write_png};
+use crate::render::canvas::Canvas;
 use crate::retrieval::scores::Scores;
 
 /// Side of a confusion cell and radius of an MDS point, in pixels.
@@ -13,86 +12,8 @@ const CELL: usize = 28;
 const POINT_RADIUS: i64 = 4;
 /// The MDS plot area, in pixels.
 const PLOT: usize = 480;
-const WHITE: [u8; 3] = [255, 255, 255];
 const BLACK: [u8; 3] = [0, 0, 0];
-
-/// A white canvas with rectangle, disc and text drawing (clipped to the picture).
-struct Canvas {
-    width: usize,
-    height: usize,
-    pixels: Vec<u8>,
-}
-
-impl Canvas {
-    fn new(width: usize, height: usize) -> Self {
-        Canvas {
-            width,
-            height,
-            pixels: WHITE.repeat(width * height),
-        }
-    }
-
-    fn set(&mut self, x: i64, y: i64, colour: [u8; 3]) {
-        if (0..self.width as i64).contains(&x) && (0..self.height as i64).contains(&y) {
-            let k = 3 * (y as usize * self.width + x as usize);
-            self.pixels[k..k + 3].copy_from_slice(&colour);
-        }
-    }
-
-    fn rect(&mut self, x: i64, y: i64, w: i64, h: i64, colour: [u8; 3]) {
-        for yy in y..y + h {
-            for xx in x..x + w {
-                self.set(xx, yy, colour);
-            }
-        }
-    }
-
-    fn outline(&mut self, x: i64, y: i64, w: i64, h: i64, colour: [u8; 3]) {
-        self.rect(x, y, w, 1, colour);
-        self.rect(x, y + h - 1, w, 1, colour);
-        self.rect(x, y, 1, h, colour);
-        self.rect(x + w - 1, y, 1, h, colour);
-    }
-
-    fn disc(&mut self, cx: i64, cy: i64, r: i64, colour: [u8; 3]) {
-        for dy in -r..=r {
-            for dx in -r..=r {
-                if dx * dx + dy * dy <= r * r {
-                    self.set(cx + dx, cy + dy, colour);
-                }
-            }
-        }
-    }
-
-    /// `text` with its top-left corner at `(x, y)`, 8 pixels per character.
-    fn text(&mut self, x: i64, y: i64, text: &str, colour: [u8; 3]) {
-        for (k, c) in text.chars().enumerate() {
-            let glyph = font8x8::legacy::BASIC_LEGACY[if c.is_ascii() {
-                c as usize
-            } else {
-                '?' as usize
-            }];
-            for (row, bits) in glyph.iter().enumerate() {
-                for col in 0..8 {
-                    if bits >> col & 1 == 1 {
-                        self.set(x + 8 * k as i64 + col, y + row as i64, colour);
-                    }
-                }
-            }
-        }
-    }
-
-    fn write(self, path: &Path) -> Result<(), Error> {
-        write_png(
-            &RgbImage {
-                width: self.width as u32,
-                height: self.height as u32,
-                pixels: self.pixels,
-            },
-            path,
-        )
-    }
-}
+const WHITE: [u8; 3] = [255, 255, 255];
 
 /// A distinct colour for class `k` of `n` (hues evenly spread, alternating two lightnesses).
 fn class_colour(k: usize, n: usize) -> [u8; 3] {

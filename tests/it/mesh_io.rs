@@ -582,6 +582,19 @@ fn malformed_cases() -> Vec<Case> {
             mentions: &["line 17", "declares 4 face"],
         },
         Case {
+            // the header's vertex count is one short: the first face line is a vertex line
+            file: "vertex_count_small.ply",
+            bytes: replaced(t, "element vertex 4", "element vertex 3"),
+            expected: |e| {
+                matches!(
+                    e,
+                    Error::CountTooSmall { declared: 3, line: 13, element, previous, .. }
+                        if element == "face" && previous == "vertex"
+                )
+            },
+            mentions: &["line 13", "declares 3 vertex elements", "the data has more"],
+        },
+        Case {
             file: "more_lines.ply",
             bytes: format!("{t}3 0 1 2\n3 0 1 2\n").into_bytes(),
             expected: |e| {
@@ -750,39 +763,15 @@ fn malformed_cases() -> Vec<Case> {
         Case {
             file: "index_range.obj",
             bytes: TETRA_OBJ.replacen("f 2 3 4\n", "f 2 3 9\n", 1).into_bytes(),
-            expected: |e| {
-                matches!(
-                    e,
-                    Error::Invalid {
-                        line: Some(8),
-                        defect: Defect::IndexOutOfRange {
-                            face: 3,
-                            index: 8,
-                            ..
-                        },
-                        ..
-                    }
-                )
-            },
-            mentions: &["line 8", "face 3"],
+            // the index as written (1-based), with the range it must be in
+            expected: |e| matches!(e, Error::BadValue { line: 8, token, .. } if token == "9"),
+            mentions: &["line 8", "\"9\"", "face 3", "1..=4 or -4..=-1"],
         },
         Case {
             file: "zero_index.obj",
             bytes: TETRA_OBJ.replacen("f 1 3 2\n", "f 0 3 2\n", 1).into_bytes(),
-            expected: |e| {
-                matches!(
-                    e,
-                    Error::Invalid {
-                        defect: Defect::IndexOutOfRange {
-                            face: 0,
-                            index: -1,
-                            ..
-                        },
-                        ..
-                    }
-                )
-            },
-            mentions: &["line 5", "face 0"],
+            expected: |e| matches!(e, Error::BadValue { line: 5, token, .. } if token == "0"),
+            mentions: &["line 5", "face 0", "\"0\""],
         },
         Case {
             file: "two_vertices.obj",

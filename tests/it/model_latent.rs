@@ -47,8 +47,7 @@ fn metric(model: &Model) -> H2Metric {
 fn ctx() -> SolveContext {
     SolveContext {
         progress: false,
-        checkpoint: None,
-        store: None,
+        ..SolveContext::default()
     }
 }
 

@@ -7,7 +7,9 @@ use std::path::Path;
 
 use elastica::mesh::generators::icosphere;
 use elastica::mesh::{BoundingBox, Mesh};
-use elastica::render::{DrawProblem, RenderOptions, Shading, render_path_png};
+use elastica::render::{
+    DrawProblem, RenderOptions, RgbImage, Shading, render_path, render_path_png,
+};
 use elastica::{Defect, Error};
 
 /// A decoded RGB picture.
@@ -263,4 +265,54 @@ fn bad_input_is_a_typed_error() {
             DrawProblem::BadOption { .. }
         ));
     }
+}
+
+/// Captions sit at the top left of their panels (issue 13, item 8): the caption area holds
+/// dark text pixels only where a label was given, the rest of the picture is unchanged, and a
+/// label list of the wrong length is refused.
+#[test]
+fn panels_carry_their_captions() {
+    let sphere = icosphere(2, 1.0);
+    let frames = [sphere.clone(), shifted(&sphere, [0.5, 0.0, 0.0]), sphere];
+    let plain = front_options();
+    let labelled = RenderOptions {
+        labels: vec!["source".into(), "t = 0.50".into(), "target".into()],
+        ..front_options()
+    };
+    let (a, b) = (
+        render_path(&frames, &plain).unwrap(),
+        render_path(&frames, &labelled).unwrap(),
+    );
+    assert_eq!((a.width, a.height), (b.width, b.height));
+    let stride = (plain.panel_width + plain.gap) as usize;
+    let dark = |image: &RgbImage, panel: usize| {
+        (4..18)
+            .flat_map(|y| (4..80).map(move |x| (x + panel * stride, y)))
+            .filter(|&(x, y)| {
+                let k = 3 * (y * image.width as usize + x);
+                image.pixels[k..k + 3].iter().all(|&c| c < 80)
+            })
+            .count()
+    };
+    for panel in 0..3 {
+        assert_eq!(dark(&a, panel), 0, "no caption without labels");
+        assert!(dark(&b, panel) > 20, "panel {panel} has its caption");
+    }
+    let below = 3 * 20 * a.width as usize;
+    assert_eq!(
+        a.pixels[below..],
+        b.pixels[below..],
+        "only the caption rows change"
+    );
+    let wrong = RenderOptions {
+        labels: vec!["one".into()],
+        ..front_options()
+    };
+    assert!(matches!(
+        render_path(&frames, &wrong),
+        Err(DrawProblem::BadOption {
+            option: "labels",
+            ..
+        })
+    ));
 }

@@ -128,3 +128,29 @@ fn bad_series_are_typed_errors() {
     ));
     assert!(!path.exists());
 }
+
+/// Stage names sit in the legend, numbered; over the plot only the numbers, and only where a
+/// stage is wide enough, so that they never overlap (issue 13, item 8).
+#[test]
+fn stage_numbers_over_the_plot_never_overlap() {
+    let mut stages: Vec<Series> = (0..12)
+        .map(|k| series(&format!("stage {k}: sigma 0.1 lambda 1e8"), [1.0, 0.9]))
+        .collect();
+    stages.push(series("long", (0..400).map(|i| 1.0 / (1.0 + i as f64))));
+    let svg = energy_svg_text(&stages, "t").unwrap();
+    let numbers: Vec<f64> = svg
+        .lines()
+        .filter(|l| l.starts_with("<text") && l.contains("y=\"58.0\""))
+        .map(|l| {
+            let x = l.split("x=\"").nth(1).unwrap().split('"').next().unwrap();
+            x.parse().unwrap()
+        })
+        .collect();
+    assert!(numbers.len() >= 2 && numbers.len() < 13, "{numbers:?}");
+    assert!(
+        numbers.windows(2).all(|w| w[1] - w[0] >= 16.0),
+        "{numbers:?}"
+    );
+    assert!(svg.contains(">13  long<"), "the legend numbers every stage");
+    assert!(svg.contains(">1  stage 0: sigma 0.1 lambda 1e8<"));
+}

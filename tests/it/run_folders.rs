@@ -10,7 +10,7 @@ use std::time::Duration;
 use elastica::mesh::generators::{Axis, bend, icosphere};
 use elastica::mesh::{read_mesh, write_mesh};
 
-use crate::common::{run_error, run_json};
+use crate::common::{elastica, run_error, run_json};
 
 /// Two frames of 3 rendered-off stages, small enough to run in a second.
 const QUICK: &str = "[geodesic]\nframes = [3, 5]\n[geodesic.solver]\nmax_iterations = 40\n\
@@ -270,4 +270,170 @@ fn a_killed_run_leaves_whole_files_or_none() {
             assert!(out.join("report.json").exists());
         }
     }
+}
+
+/// Item 6 of the issue: a configuration whose run cannot fit in memory is refused before the
+/// run folder is created, with the estimate and the way out; the panel sizes count too.
+#[test]
+fn a_run_above_the_memory_ceiling_is_refused_before_it_writes() {
+    let f = Folder::new();
+    let [a, b, _] = f.meshes();
+    std::fs::write(
+        f.path("huge.toml"),
+        "[geodesic]\nframes = [3, 100000000000]\n",
+    )
+    .unwrap();
+    let out = f.s("huge");
+    let message = run_error(&[
+        "geodesic",
+        &a,
+        &b,
+        "--out",
+        &out,
+        "--config",
+        &f.s("huge.toml"),
+        "--quiet",
+    ]);
+    for part in [
+        "100000000000 frames of 320 faces",
+        "the available memory",
+        "--memory-limit",
+    ] {
+        assert!(message.contains(part), "{part:?} in {message}");
+    }
+    assert!(!f.path("huge").exists(), "nothing was written");
+
+    // pictures: 11 panels of 16384 x 16384 pixels are 47 GB
+    std::fs::write(
+        f.path("panels.toml"),
+        "[output]\npanel_width = 16384\npanel_height = 16384\n",
+    )
+    .unwrap();
+    let message = run_error(&[
+        "geodesic",
+        &a,
+        &b,
+        "--out",
+        &out,
+        "--config",
+        &f.s("panels.toml"),
+        "--memory-limit",
+        "24",
+    ]);
+    assert!(
+        message.contains("11 panels of 16384x16384 pixels"),
+        "{message}"
+    );
+    assert!(message.contains("24.000 GB (--memory-limit)"), "{message}");
+
+    // an explicit limit below a small run's estimate refuses it; a large one lets it run
+    let tiny = run_error(&strs(&f.geodesic(
+        &a,
+        &b,
+        &out,
+        &["--memory-limit", "0.01"],
+    )));
+    assert!(tiny.contains("5 frames of 320 faces"), "{tiny}");
+    run_json(&strs(&f.geodesic(&a, &b, &out, &["--memory-limit", "4"])));
+    // (clap's usage error spans several lines)
+    let bad = elastica(&strs(&f.geodesic(&a, &b, &out, &["--memory-limit", "-1"])));
+    let stderr = String::from_utf8_lossy(&bad.stderr);
+    assert!(!bad.status.success());
+    assert!(
+        stderr.contains("not a positive number of gigabytes"),
+        "{stderr}"
+    );
+}
+
+/// Item 7 of the issue: without a terminal every stage prints its start, progress and end to
+/// stderr; the first SIGINT stops the running stage, keeps its checkpoint and prints the exact
+/// command that resumes the run, which then completes.
+#[test]
+fn sigint_keeps_the_checkpoint_and_prints_the_resume_command() {
+    let f = Folder::new();
+    let a = icosphere(3, 1.0);
+    write_mesh(f.path("a.ply"), &a).unwrap();
+    write_mesh(f.path("b.ply"), &bend(&a, Axis::X, 0.8)).unwrap();
+    std::fs::write(
+        f.path("long.toml"),
+        "[geodesic]\nframes = [3, 6, 12]\n[output]\nrender = false\ncheckpoint_every = 1\n",
+    )
+    .unwrap();
+    let out = f.path("run");
+    let child = Command::new(env!("CARGO_BIN_EXE_elastica"))
+        .args([
+            "geodesic",
+            &f.s("a.ply"),
+            &f.s("b.ply"),
+            "--json",
+            "--config",
+        ])
+        .arg(f.path("long.toml"))
+        .arg("--out")
+        .arg(&out)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("the binary starts");
+    let checkpoint = out.join("checkpoint.json");
+    for _ in 0..400 {
+        if checkpoint.exists() {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    assert!(checkpoint.exists(), "the first stage checkpoints");
+    let kill = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let output = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(130), "{stderr}");
+    assert!(
+        stderr.contains("stage 1/3 geodesic 3 frames: started (at most 500 iterations)"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("interrupted in \"geodesic"), "{stderr}");
+    assert!(stderr.contains("the iterate is saved in"), "{stderr}");
+    let hint = stderr
+        .lines()
+        .find_map(|l| l.strip_prefix("elastica: resume with: "))
+        .unwrap_or_else(|| panic!("no resume command in {stderr}"));
+    let words: Vec<&str> = hint.split_whitespace().collect();
+    assert!(
+        hint.contains(&format!("--resume {}", out.display())) && !hint.contains("--out"),
+        "{hint}"
+    );
+    assert!(
+        !hint.contains("--config"),
+        "the run folder holds the configuration: {hint}"
+    );
+    let saved: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&checkpoint).unwrap()).unwrap();
+    assert!(saved["x"].as_array().is_some_and(|x| !x.is_empty()));
+
+    let resumed = run_json(&words[1..]);
+    assert_eq!(resumed["totals"]["stages"], 3, "{resumed}");
+    let (long, fresh_out) = (f.s("long.toml"), f.s("fresh"));
+    let fresh = run_json(&[
+        "geodesic",
+        &f.s("a.ply"),
+        &f.s("b.ply"),
+        "--out",
+        &fresh_out,
+        "--config",
+        &long,
+        "--quiet",
+        "--json",
+    ]);
+    let (e1, e2) = (
+        resumed["totals"]["energy"].as_f64().unwrap(),
+        fresh["totals"]["energy"].as_f64().unwrap(),
+    );
+    assert!(
+        (e1 - e2).abs() <= 1e-3 * e2,
+        "resumed {e1}, uninterrupted {e2}"
+    );
 }

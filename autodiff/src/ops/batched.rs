@@ -4,9 +4,9 @@
 //! occupies `p·q` columns with `M(i, j)` at column `i + j·p`, so the one-form
 //! `α = [e1 e2]` is just `concat_cols(&[e1, e2])`.
 
-use crate::ops::{Op, add_into};
+use crate::ops::add_into;
 use crate::par::for_rows;
-use crate::{CustomOp, Scalar, Var, View};
+use crate::{CustomOp, Scalar, View};
 
 /// Row-wise ops of one operand `a` (and a second `b` for the first three);
 /// the rules are for `y = op(a, b)` in one row.
@@ -234,47 +234,5 @@ impl<T: Scalar> CustomOp<T> for Batched {
                 });
             }
         }
-    }
-}
-
-impl<'t, T: Scalar> Var<'t, T> {
-    fn batched(op: Batched, inputs: &[Self]) -> Self {
-        inputs[0].tape.record(Op::Batched(op), inputs)
-    }
-    /// Row-wise dot products `y_r = a_r · b_r` → rows×1.
-    pub fn row_dot(self, other: Self) -> Self {
-        Self::batched(Batched::RowDot, &[self, other])
-    }
-    /// Row-wise cross products of 3-vectors → rows×3.
-    pub fn cross(self, other: Self) -> Self {
-        Self::batched(Batched::Cross, &[self, other])
-    }
-    /// Row-wise `A B` with `A` `p × q` and `B` `q × r`.
-    pub fn mat_mul(self, other: Self, p: usize, q: usize, r: usize) -> Self {
-        Self::batched(Batched::MatMul { p, q, r, ta: false }, &[self, other])
-    }
-    /// Row-wise `Aᵀ B` with `A` stored `q × p` and `B` `q × r`.
-    pub fn mat_tmul(self, other: Self, p: usize, q: usize, r: usize) -> Self {
-        Self::batched(Batched::MatMul { p, q, r, ta: true }, &[self, other])
-    }
-    /// Row-wise Euclidean norms → rows×1 (derivative 0 at the zero vector).
-    pub fn row_norm(self) -> Self {
-        Self::batched(Batched::RowNorm, &[self])
-    }
-    /// Row-wise transposes of `p × q` matrices.
-    pub fn mat_transpose(self, p: usize, q: usize) -> Self {
-        Self::batched(Batched::Transpose { p, q }, &[self])
-    }
-    /// Row-wise determinants of 2×2 matrices → rows×1.
-    pub fn det2(self) -> Self {
-        Self::batched(Batched::Det2, &[self])
-    }
-    /// Row-wise inverses of 2×2 matrices.
-    pub fn inv2(self) -> Self {
-        Self::batched(Batched::Inv2, &[self])
-    }
-    /// Row-wise traces of `k × k` matrices → rows×1.
-    pub fn trace(self, k: usize) -> Self {
-        Self::batched(Batched::Trace { k }, &[self])
     }
 }

@@ -1,11 +1,8 @@
 //! Elementwise arithmetic with 2-D broadcasting (a dimension of size 1
 //! stretches to the other operand's) and elementwise functions of one argument.
 
-use std::ops::{Add, Div, Mul, Neg, Sub};
-
-use crate::ops::Op;
 use crate::par::{for_rows, for_rows2};
-use crate::{CustomOp, Scalar, Var, View};
+use crate::{CustomOp, Scalar, View};
 
 /// `x ∘ y` with broadcasting; the rules below are for `z = x ∘ y`.
 #[derive(Clone, Copy, Debug)]
@@ -263,89 +260,5 @@ impl<T: Scalar> CustomOp<T> for Unary {
                 }
             });
         }
-    }
-}
-
-impl<'t, T: Scalar> Var<'t, T> {
-    fn binary(self, op: Binary, other: Self) -> Self {
-        self.tape.record(Op::Binary(op), &[self, other])
-    }
-    fn unary(self, op: Unary) -> Self {
-        self.tape.record(Op::Unary(op), &[self])
-    }
-    /// `eˣ` elementwise.
-    pub fn exp(self) -> Self {
-        self.unary(Unary::Exp)
-    }
-    /// `ln x` elementwise.
-    pub fn ln(self) -> Self {
-        self.unary(Unary::Ln)
-    }
-    /// `√x` elementwise.
-    pub fn sqrt(self) -> Self {
-        self.unary(Unary::Sqrt)
-    }
-    /// `|x|` elementwise (derivative 0 at 0).
-    pub fn abs(self) -> Self {
-        self.unary(Unary::Abs)
-    }
-    /// `xⁿ` elementwise.
-    pub fn powi(self, n: i32) -> Self {
-        self.unary(Unary::Powi(n))
-    }
-    /// `x²` elementwise.
-    pub fn square(self) -> Self {
-        self.unary(Unary::Powi(2))
-    }
-    /// `1/x` elementwise.
-    pub fn recip(self) -> Self {
-        self.unary(Unary::Recip)
-    }
-    /// `max(x, m)` elementwise (derivative 1 where `x ≥ m`, else 0).
-    pub fn clamp_min(self, m: f64) -> Self {
-        self.unary(Unary::ClampMin(m))
-    }
-    /// `c·x` for a constant `c`.
-    pub fn scale(self, c: f64) -> Self {
-        self.unary(Unary::Scale(c))
-    }
-    /// `x + c` for a constant `c`.
-    pub fn add_scalar(self, c: f64) -> Self {
-        self.unary(Unary::AddConst(c))
-    }
-    pub fn sin(self) -> Self {
-        self.unary(Unary::Sin)
-    }
-    pub fn cos(self) -> Self {
-        self.unary(Unary::Cos)
-    }
-    /// `arccos x` elementwise (derivative −1/√(1−x²)).
-    pub fn acos(self) -> Self {
-        self.unary(Unary::Acos)
-    }
-}
-
-macro_rules! operator {
-    ($trait:ident, $method:ident, $rhs:ty, |$x:ident, $y:ident| $body:expr) => {
-        impl<'t, T: Scalar> $trait<$rhs> for Var<'t, T> {
-            type Output = Var<'t, T>;
-            fn $method(self, $y: $rhs) -> Var<'t, T> {
-                let $x = self;
-                $body
-            }
-        }
-    };
-}
-operator!(Add, add, Var<'t, T>, |x, y| x.binary(Binary::Add, y));
-operator!(Sub, sub, Var<'t, T>, |x, y| x.binary(Binary::Sub, y));
-operator!(Mul, mul, Var<'t, T>, |x, y| x.binary(Binary::Mul, y));
-operator!(Div, div, Var<'t, T>, |x, y| x.binary(Binary::Div, y));
-operator!(Mul, mul, f64, |x, c| x.scale(c));
-operator!(Add, add, f64, |x, c| x.add_scalar(c));
-
-impl<'t, T: Scalar> Neg for Var<'t, T> {
-    type Output = Var<'t, T>;
-    fn neg(self) -> Var<'t, T> {
-        self.unary(Unary::Neg)
     }
 }

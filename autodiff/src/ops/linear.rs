@@ -12,9 +12,9 @@ use std::sync::Arc;
 
 use rayon::prelude::*;
 
-use crate::ops::{Op, add_into};
+use crate::ops::add_into;
 use crate::par::{for_rows, sum};
-use crate::{CustomOp, Scalar, Var, View};
+use crate::{CustomOp, Scalar, View};
 
 /// A dense row-major `rows × cols` matrix of constants.
 #[derive(Clone, Debug, PartialEq)]
@@ -311,76 +311,4 @@ impl<T: Scalar> CustomOp<T> for Linear {
             _ => {} // a row move (done above) or no gradient needed
         }
     }
-}
-
-impl<'t, T: Scalar> Var<'t, T> {
-    fn linear(self, op: Linear) -> Self {
-        self.tape.record(Op::Linear(op), &[self])
-    }
-    /// `Σ_i x_i` over all elements → 1×1.
-    pub fn sum(self) -> Self {
-        self.linear(Linear::Sum)
-    }
-    /// `Σ_i x_i y_i` over all elements (same shapes) → 1×1.
-    pub fn dot(self, other: Var<'t, T>) -> Self {
-        assert!(
-            self.shape() == other.shape(),
-            "dot: shapes {:?} and {:?} differ",
-            self.shape(),
-            other.shape()
-        );
-        (self * other).sum()
-    }
-    /// Rows `idx[0], idx[1], …` of `self` → `idx.len() × cols`.
-    pub fn gather_rows(self, idx: &Arc<[u32]>) -> Self {
-        self.linear(Linear::Gather(idx.clone()))
-    }
-    /// Adds row `j` of `self` into row `idx[j]` of an `n_rows × cols` zero array.
-    pub fn scatter_add_rows(self, idx: &Arc<[u32]>, n_rows: usize) -> Self {
-        self.linear(Linear::ScatterAdd(idx.clone(), n_rows))
-    }
-    /// The block of `rows × cols` starting at `(row0, col0)`.
-    pub fn slice(self, row0: usize, col0: usize, rows: usize, cols: usize) -> Self {
-        self.linear(Linear::Slice {
-            row0,
-            col0,
-            rows,
-            cols,
-        })
-    }
-    /// Rows `row0 .. row0 + rows` (all columns).
-    pub fn rows(self, row0: usize, rows: usize) -> Self {
-        let c = self.shape().1;
-        self.slice(row0, 0, rows, c)
-    }
-    /// Columns `col0 .. col0 + cols` (all rows).
-    pub fn cols(self, col0: usize, cols: usize) -> Self {
-        let r = self.shape().0;
-        self.slice(0, col0, r, cols)
-    }
-    /// The same row-major data viewed as `rows × cols`.
-    pub fn reshape(self, rows: usize, cols: usize) -> Self {
-        self.linear(Linear::Reshape(rows, cols))
-    }
-    /// `A X` for a constant dense `A` (`n × m`) and this `m × k` variable.
-    pub fn dense_matmul(self, a: &Arc<DenseMatrix>) -> Self {
-        self.linear(Linear::Dense(a.clone()))
-    }
-}
-
-fn concat<'t, T: Scalar>(parts: &[Var<'t, T>], op: Linear) -> Var<'t, T> {
-    let Some(first) = parts.first() else {
-        panic!("{}: no operands", CustomOp::<T>::name(&op));
-    };
-    first.tape.record(Op::Linear(op), parts)
-}
-
-/// Stacks arrays with equal column counts on top of each other.
-pub fn concat_rows<'t, T: Scalar>(parts: &[Var<'t, T>]) -> Var<'t, T> {
-    concat(parts, Linear::ConcatRows)
-}
-
-/// Places arrays with equal row counts side by side.
-pub fn concat_cols<'t, T: Scalar>(parts: &[Var<'t, T>]) -> Var<'t, T> {
-    concat(parts, Linear::ConcatCols)
 }

@@ -2,10 +2,9 @@
 //! implements [`CustomOp`] — output shape, forward pass, vector-Jacobian
 //! product — like any user-defined op, so there is one VJP signature and the
 //! table from an op to its backward rule is the group's `backward` match.
-//! Adding a primitive is a variant plus its rows; an elementwise function is
-//! one row of [`elementwise::Unary::eval`] (value and derivative).
-//!
-//! Each submodule also adds the methods of [`Var`](crate::Var) that record its ops.
+//! Adding a primitive is a variant plus its rows, and its method in
+//! `var.rs`; an elementwise function is one row of [`elementwise::Unary::eval`]
+//! (value and derivative).
 
 pub(crate) mod batched;
 pub(crate) mod elementwise;

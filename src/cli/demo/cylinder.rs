@@ -153,7 +153,16 @@ pub(super) fn run(args: &Args, output: Output) -> CommandResult {
     )?;
     let metric = config.metric(&faces, source.n_vertices())?;
     let start = source.positions_flat();
-    let shot = crate::cli::shoot::solve(&metric, &faces, &start, &velocity, &config, Vec::new())?;
+    let ctx = run.context();
+    let shot = crate::cli::shoot::solve(
+        &metric,
+        &faces,
+        &start,
+        &velocity,
+        &config,
+        Vec::new(),
+        &ctx,
+    )?;
     let shoot = run.finish(shot)?;
 
     output.emit(&Summary {

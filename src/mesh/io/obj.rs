@@ -62,17 +62,22 @@ pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<Mesh, Error> {
                 polygon.clear();
                 for token in tokens {
                     let index = token.split(|&b| b == b'/').next().unwrap_or_default();
-                    let index =
+                    let written =
                         text::parse_i64(index).ok_or_else(|| bad_value(token, "a vertex index"))?;
                     // 1-based, or negative: relative to the end of the vertices read so far.
-                    let index = if index < 0 {
-                        (n_vertices as i64).saturating_add(index)
+                    let index = if written < 0 {
+                        (n_vertices as i64).saturating_add(written)
                     } else {
-                        index - 1
+                        written - 1
                     };
+                    // the error shows the index as written, with the range it must be in
+                    let range = format!(
+                        "a vertex index of face {n_polygons} in 1..={n_vertices} or \
+                         -{n_vertices}..=-1 ({n_vertices} vertices before this line)"
+                    );
                     polygon.push(
                         crate::mesh::validate::check_index(n_polygons, index, n_vertices)
-                            .map_err(invalid)?,
+                            .map_err(|_| bad_value(token, &range))?,
                     );
                 }
                 fan_triangulate(n_polygons, &polygon, n_vertices, &mut mesh.faces)

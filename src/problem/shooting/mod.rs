@@ -37,8 +37,10 @@ use crate::energy::h2::H2Terms;
 use crate::energy::latent::FrameMap;
 use crate::error::Error;
 use crate::mesh::Frames;
+use crate::problem::interrupt;
 use crate::problem::path::{PathEnergy, h2_terms};
-use crate::problem::solve::{StageReport, StageTerms};
+use crate::problem::progress::Progress;
+use crate::problem::solve::{SolveContext, StageReport, StageStart, StageTerms};
 
 /// Settings of [`shoot`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -241,6 +243,20 @@ pub fn shoot<E: PathEnergy, M: FrameMap>(
     h: &[f64],
     config: &ShootingConfig,
 ) -> Result<Shot, Error> {
+    shoot_with(energy, map, z0, h, config, &SolveContext::default())
+}
+
+/// [`shoot`] within a run: every step is a stage of `ctx` (its progress is shown, its result
+/// kept by the stage store, so a resumed run replays the steps it has), and SIGINT stops the
+/// shot between steps with [`Error::Interrupted`].
+pub fn shoot_with<E: PathEnergy, M: FrameMap>(
+    energy: &E,
+    map: &M,
+    z0: &[f64],
+    h: &[f64],
+    config: &ShootingConfig,
+    ctx: &SolveContext,
+) -> Result<Shot, Error> {
     config.validate()?;
     if z0.len() != map.dim() || h.len() != map.dim() {
         return Err(Error::BadParameter {
@@ -294,17 +310,48 @@ pub fn shoot<E: PathEnergy, M: FrameMap>(
     };
     let mut reports = Vec::new();
     let mut worst: f64 = 0.0;
+    ctx.plan_stages(config.steps - 1);
     for k in 1..config.steps {
         let start = std::time::Instant::now();
         let (prev, cur) = (&coords[k - 1], &coords[k]);
-        let (x, mut report) = match &newton {
-            Some(newton) => newton.solve(&w, prev, cur, config),
-            None => least_squares_step(&*solver, &w, prev, cur, config),
+        let label = format!("shooting step {k}");
+        let shown = ctx.stages.next(&label);
+        if interrupt::requested() {
+            return Err(Error::Interrupted {
+                stage: label,
+                iterations: 0,
+                checkpoint: None,
+            });
+        }
+        let replayed = match ctx.store.as_ref().map(|s| s.start(&label, map.dim())) {
+            Some(Ok(StageStart::Done(x, report))) => Some((x, *report)),
+            Some(Err(e)) => return Err(e),
+            // a step is not resumed from within: it is solved again (deterministically)
+            _ => None,
+        };
+        let (x, report) = match replayed {
+            Some(done) => done,
+            None => {
+                let progress = ctx
+                    .progress
+                    .then(|| Progress::new(&shown, config.max_iterations));
+                let (x, mut report) = match &newton {
+                    Some(newton) => newton.solve(&w, prev, cur, config),
+                    None => least_squares_step(&*solver, &w, prev, cur, config),
+                };
+                report.stage = label.clone();
+                report.seconds = start.elapsed().as_secs_f64();
+                if let Some(p) = progress {
+                    p.finish(&report.stop_reason, report.iterations, report.objective);
+                }
+                if let Some(store) = &ctx.store {
+                    store.finish(&label, &x, &report)?;
+                }
+                (x, report)
+            }
         };
         let residual = report.terms.relative_residual.unwrap_or(f64::INFINITY);
         worst = worst.max(residual);
-        report.stage = format!("shooting step {k}");
-        report.seconds = start.elapsed().as_secs_f64();
         reports.push(report);
         if !x.iter().all(|v| v.is_finite()) {
             return Err(Error::BadParameter {

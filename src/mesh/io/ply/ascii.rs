@@ -7,15 +7,20 @@ use crate::error::{Error, Location};
 use crate::mesh::io::text::{self, Lines, Tokens};
 
 use super::body::Values;
-use super::header::{Element, Header, ScalarType};
+use super::header::{Element, Header, PropertyType, ScalarType};
 
 pub(super) struct AsciiValues<'a, 'h> {
     lines: Lines<'a>,
     tokens: Tokens<'a>,
+    /// All tokens of the current line.
+    whole: Tokens<'a>,
     line: usize,
     /// Values read from the current line.
     taken: usize,
     element: Option<&'h Element>,
+    /// The element before `element` in the header, and the row of `element` being read.
+    previous: Option<&'h Element>,
+    row: usize,
     path: &'a Path,
 }
 
@@ -25,11 +30,23 @@ impl<'a> AsciiValues<'a, '_> {
         AsciiValues {
             lines: Lines::new(body, first_line),
             tokens: Tokens::new(&[]),
+            whole: Tokens::new(&[]),
             line: first_line,
             taken: 0,
             element: None,
+            previous: None,
+            row: 0,
             path,
         }
+    }
+
+    /// The current line reads as an instance of `element` with scalar properties only: as many
+    /// numbers as it has properties.
+    fn fits(&self, element: &Element) -> bool {
+        let scalars = (element.properties.iter()).all(|p| matches!(p.ty, PropertyType::Scalar(_)));
+        scalars
+            && self.whole.clone().count() == element.properties.len()
+            && self.whole.clone().all(|t| text::parse_f64(t).is_some())
     }
 
     /// The next line with a token, as (number, tokens).
@@ -43,7 +60,10 @@ impl<'a> AsciiValues<'a, '_> {
 
 impl<'a, 'h> Values<'h> for AsciiValues<'a, 'h> {
     fn begin(&mut self, element: &'h Element, index: usize) -> Result<(), Error> {
-        self.element = Some(element);
+        if !self.element.is_some_and(|e| std::ptr::eq(e, element)) {
+            self.previous = self.element;
+        }
+        (self.element, self.row) = (Some(element), index);
         let Some((line, tokens)) = self.next_data_line() else {
             return Err(Error::CountMismatch {
                 path: self.path.to_path_buf(),
@@ -53,7 +73,7 @@ impl<'a, 'h> Values<'h> for AsciiValues<'a, 'h> {
                 found: index,
             });
         };
-        (self.line, self.tokens, self.taken) = (line, tokens, 0);
+        (self.line, self.tokens, self.whole, self.taken) = (line, tokens.clone(), tokens, 0);
         Ok(())
     }
 
@@ -110,6 +130,21 @@ impl<'a, 'h> Values<'h> for AsciiValues<'a, 'h> {
             declared,
             found: declared + extra,
         })
+    }
+
+    /// When the line is the first of its element and reads as an instance of the element
+    /// before it, the count disagreement that explains `error`.
+    fn explain(&self, error: Error) -> Error {
+        match self.previous.filter(|p| self.row == 0 && self.fits(p)) {
+            Some(previous) => Error::CountTooSmall {
+                path: self.path.to_path_buf(),
+                line: self.line,
+                element: self.element.map_or_else(String::new, |e| e.name.clone()),
+                previous: previous.name.clone(),
+                declared: previous.count,
+            },
+            None => error,
+        }
     }
 
     fn location(&self) -> Location {

@@ -24,6 +24,10 @@ pub(super) trait Values<'h> {
     fn finish(&mut self, header: &'h Header) -> Result<(), Error>;
     /// Where the current element is, for error messages.
     fn location(&self) -> Location;
+    /// `error`, found in the current element, or what explains it better.
+    fn explain(&self, error: Error) -> Error {
+        error
+    }
 }
 
 /// The elements and properties that make the mesh.
@@ -131,43 +135,46 @@ pub(super) fn read<'h, V: Values<'h>>(
         let (is_vertex, is_face) = (e == layout.vertex, e == layout.face);
         for index in 0..element.count {
             values.begin(element, index)?;
-            let mut position = [0.0; 3];
-            polygon.clear();
-            for (k, property) in element.properties.iter().enumerate() {
-                match property.ty {
-                    PropertyType::Scalar(ty) => {
-                        let value = values.next(ty)?;
-                        if let Some(&Some(a)) = layout.axis.get(k).filter(|_| is_vertex) {
-                            position[a] = value;
+            let mut row = || -> Result<(), Error> {
+                let mut position = [0.0; 3];
+                polygon.clear();
+                for (k, property) in element.properties.iter().enumerate() {
+                    match property.ty {
+                        PropertyType::Scalar(ty) => {
+                            let value = values.next(ty)?;
+                            if let Some(&Some(a)) = layout.axis.get(k).filter(|_| is_vertex) {
+                                position[a] = value;
+                            }
                         }
-                    }
-                    PropertyType::List { count, item } => {
-                        let length = list_length(values, count, path)?;
-                        let wanted = is_face && k == layout.indices;
-                        for _ in 0..length {
-                            let value = values.next(item)?;
-                            if wanted {
-                                // Integer item types make `value` an exact integer.
-                                polygon.push(
-                                    validate::check_index(index, value as i64, n_vertices)
-                                        .map_err(|d| invalid(values, d))?,
-                                );
+                        PropertyType::List { count, item } => {
+                            let length = list_length(values, count, path)?;
+                            let wanted = is_face && k == layout.indices;
+                            for _ in 0..length {
+                                let value = values.next(item)?;
+                                if wanted {
+                                    // Integer item types make `value` an exact integer.
+                                    polygon.push(
+                                        validate::check_index(index, value as i64, n_vertices)
+                                            .map_err(|d| invalid(values, d))?,
+                                    );
+                                }
                             }
                         }
                     }
                 }
-            }
-            if is_vertex {
-                if !position.iter().all(|c| c.is_finite()) {
-                    return Err(invalid(values, Defect::NonFiniteVertex { vertex: index }));
+                if is_vertex {
+                    if !position.iter().all(|c| c.is_finite()) {
+                        return Err(invalid(values, Defect::NonFiniteVertex { vertex: index }));
+                    }
+                    vertices.push(position);
                 }
-                vertices.push(position);
-            }
-            if is_face {
-                fan_triangulate(index, &polygon, n_vertices, &mut faces)
-                    .map_err(|d| invalid(values, d))?;
-            }
-            values.end()?;
+                if is_face {
+                    fan_triangulate(index, &polygon, n_vertices, &mut faces)
+                        .map_err(|d| invalid(values, d))?;
+                }
+                values.end()
+            };
+            row().map_err(|e| values.explain(e))?;
         }
     }
     values.finish(header)?;
