@@ -7,7 +7,8 @@
 //! to peak resident sizes (`/usr/bin/time -f %M`, release build) on the Anny bodies:
 //! geodesics of 10, 20 and 40 frames of 2,454 faces peak at 64, 109 and 203 MB (1.9 kB per
 //! face-frame at the margin), 10 frames of 26,692 faces at 815 MB (2.8 kB), and a 5-frame
-//! match onto an 11,369-face scan at 175 MB. The estimate is within a factor 2 above these.
+//! match onto an 11,369-face scan at 175 MB; the estimates (with the default picture) are 158,
+//! 233, 384, 902 and 213 MB: 1.1 to 2.5 times the peaks, never below.
 
 use std::fmt;
 

@@ -57,7 +57,7 @@ pub(crate) fn run(args: &Args, output: Output) -> CommandResult {
     let path = read_path(&args.meshes)?;
     let result = h2_path_energy(&path, config.h2, config.discretization)
         .map_err(|e| locate(e, &args.meshes))?;
-    let norm = |g: &[f64]| g.iter().map(|g| g * g).sum::<f64>().sqrt();
+    let norm = |g: &[f64]| g.iter().fold(0.0, |s, g| s + g * g).sqrt();
     let (g, k) = (&result.gradient, 3 * path.n_vertices());
     let interior = if g.len() > 2 * k {
         &g[k..g.len() - k]

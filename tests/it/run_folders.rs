@@ -8,7 +8,7 @@ use std::process::{Command, Stdio};
 use std::time::Duration;
 
 use elastica::mesh::generators::{Axis, bend, icosphere};
-use elastica::mesh::{read_mesh, write_mesh};
+use elastica::mesh::{Mesh, read_mesh, write_mesh};
 
 use crate::common::{elastica, run_error, run_json};
 
@@ -48,6 +48,20 @@ impl Folder {
             write_mesh(self.path(name), &mesh).unwrap();
         }
         [self.s("a.ply"), self.s("b.ply"), self.s("c.ply")]
+    }
+
+    /// A finer sphere `a.ply`, a bent copy `b.ply` and `long.toml`: three stages that checkpoint
+    /// every iteration and take seconds; returns the sphere.
+    fn long_run(&self) -> Mesh {
+        let a = icosphere(3, 1.0);
+        write_mesh(self.path("a.ply"), &a).unwrap();
+        write_mesh(self.path("b.ply"), &bend(&a, Axis::X, 0.8)).unwrap();
+        std::fs::write(
+            self.path("long.toml"),
+            "[geodesic]\nframes = [3, 6, 12]\n[output]\nrender = false\ncheckpoint_every = 1\n",
+        )
+        .unwrap();
+        a
     }
 
     /// `geodesic a b --out out` (quiet, quick) with `extra` flags.
@@ -201,14 +215,7 @@ fn resume_refuses_other_inputs_and_an_edited_configuration() {
 #[test]
 fn a_killed_run_leaves_whole_files_or_none() {
     let f = Folder::new();
-    let a = icosphere(3, 1.0);
-    write_mesh(f.path("a.ply"), &a).unwrap();
-    write_mesh(f.path("b.ply"), &bend(&a, Axis::X, 0.8)).unwrap();
-    std::fs::write(
-        f.path("long.toml"),
-        "[geodesic]\nframes = [3, 6, 12]\n[output]\nrender = false\ncheckpoint_every = 1\n",
-    )
-    .unwrap();
+    let a = f.long_run();
     for (k, millis) in [150u64, 400, 900, 1600].into_iter().enumerate() {
         let out = f.path(&format!("run{k}"));
         let mut child = Command::new(env!("CARGO_BIN_EXE_elastica"))
@@ -351,14 +358,7 @@ fn a_run_above_the_memory_ceiling_is_refused_before_it_writes() {
 #[test]
 fn sigint_keeps_the_checkpoint_and_prints_the_resume_command() {
     let f = Folder::new();
-    let a = icosphere(3, 1.0);
-    write_mesh(f.path("a.ply"), &a).unwrap();
-    write_mesh(f.path("b.ply"), &bend(&a, Axis::X, 0.8)).unwrap();
-    std::fs::write(
-        f.path("long.toml"),
-        "[geodesic]\nframes = [3, 6, 12]\n[output]\nrender = false\ncheckpoint_every = 1\n",
-    )
-    .unwrap();
+    f.long_run();
     let out = f.path("run");
     let child = Command::new(env!("CARGO_BIN_EXE_elastica"))
         .args([
