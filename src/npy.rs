@@ -48,7 +48,16 @@ pub fn write_f8(path: &Path, shape: &[usize], values: &[f64]) -> Result<(), Erro
 /// another dtype than `f8`/`f4`, is truncated or holds a non-finite value.
 pub fn read_f8(path: &Path) -> Result<(Vec<usize>, Vec<f64>), Error> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    let file = npyz::NpyFile::new(&bytes[..])
+    from_bytes(&bytes, path)
+}
+
+/// [`read_f8`] of a file held in memory; `path` names it in errors.
+///
+/// # Errors
+/// [`Error::Npy`], as [`read_f8`].
+pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<(Vec<usize>, Vec<f64>), Error> {
+    check_header(bytes, path)?;
+    let file = npyz::NpyFile::new(bytes)
         .map_err(|e| bad(path, format!("not a readable .npy file: {e}")))?;
     let shape: Vec<usize> = file.shape().iter().map(|&d| d as usize).collect();
     let fortran = file.order() == npyz::Order::Fortran;
@@ -97,4 +106,89 @@ pub fn read_f8(path: &Path) -> Result<(Vec<usize>, Vec<f64>), Error> {
         data
     };
     Ok((shape, values))
+}
+
+/// Deepest bracket nesting [`check_header`] lets through to the header parser.
+const MAX_HEADER_DEPTH: usize = 4;
+
+/// Rejects what `npyz` trusts unchecked: a header length past the end of the file (it allocates
+/// that many bytes first) and a shape whose dimensions multiply past `u64` (it multiplies them
+/// unchecked, as does [`from_bytes`]) or to more values than the data has bytes; and brackets
+/// nested deeper than [`MAX_HEADER_DEPTH`], which its header parser takes exponential time on.
+/// Anything else malformed is left to `npyz`, which reports it.
+fn check_header(bytes: &[u8], path: &Path) -> Result<(), Error> {
+    // `\x93NUMPY`, the major and minor version, the header length: u16 (version 1) or u32, LE.
+    let end = match bytes.get(6) {
+        Some(1) => 10,
+        Some(2 | 3) => 12,
+        _ => return Ok(()),
+    };
+    let Some(length) = bytes.get(8..end) else {
+        return Ok(());
+    };
+    let length = length
+        .iter()
+        .rev()
+        .fold(0, |n, &b| (n << 8) | usize::from(b));
+    let Some(header) = bytes[end..].get(..length) else {
+        return Err(bad(
+            path,
+            format!(
+                "header of {length} bytes, the file has {} after byte {end}",
+                bytes.len() - end
+            ),
+        ));
+    };
+    let data_bytes = bytes.len() - end - length;
+    // The Python-literal grammar backtracks exponentially in unclosed brackets (ten `{` take
+    // seconds); a header of floats nests two deep, a structured dtype's (rejected below) three.
+    let mut depth = 0usize;
+    for &b in header {
+        match b {
+            b'(' | b'[' | b'{' => depth += 1,
+            b')' | b']' | b'}' => depth = depth.saturating_sub(1),
+            _ => {}
+        }
+        if depth > MAX_HEADER_DEPTH {
+            return Err(bad(
+                path,
+                format!("header nests brackets more than {MAX_HEADER_DEPTH} deep"),
+            ));
+        }
+    }
+    let header = header.strip_suffix(b"\n").unwrap_or(header);
+    let Some(py_literal::Value::Dict(entries)) = std::str::from_utf8(header)
+        .ok()
+        .and_then(|text| text.parse().ok())
+    else {
+        return Ok(());
+    };
+    for (_, shape) in entries
+        .iter()
+        .filter(|(key, _)| key.as_string().is_some_and(|k| k == "shape"))
+    {
+        let Some(dims) = shape.as_tuple().or(shape.as_list()) else {
+            continue;
+        };
+        // Dimensions that are not u64 (negative, too large) are npyz's errors.
+        let dims: Vec<u64> = dims
+            .iter()
+            .filter_map(|d| d.as_integer().and_then(|d| u64::try_from(d).ok()))
+            .collect();
+        let values = dims
+            .iter()
+            .try_fold(1u64, |n, &d| n.checked_mul(d.max(1)))
+            .map(|n| if dims.contains(&0) { 0 } else { n });
+        match values {
+            None => return Err(bad(path, format!("shape {dims:?}: more than 2^64 values"))),
+            Some(n) if n > data_bytes as u64 => {
+                return Err(bad(
+                    path,
+                    format!("shape {dims:?}: {n} values in {data_bytes} bytes of data"),
+                ));
+            }
+            Some(_) => {}
+        }
+    }
+    Ok(())
 }

@@ -183,7 +183,8 @@ impl Model {
             ),
             other => about(&basis_path, other),
         })?;
-        let m = file.n_pose + file.n_shape;
+        // Saturating: `model.json` may hold any u64 (no basis has usize::MAX columns).
+        let m = file.n_pose.saturating_add(file.n_shape);
         if basis.cols != m || m == 0 {
             return Err(model_error(
                 &basis_path,
@@ -220,6 +221,17 @@ impl Model {
             return Err(model_error(
                 &codes_path,
                 format!("value {k} (row {}, column {}) is not finite", k / m, k % m),
+            ));
+        }
+        // More columns than coordinates cannot be orthonormal; checked first because the test
+        // below holds an m × m Gram matrix (at most the basis's size when m ≤ 3n).
+        if m > basis.rows {
+            return Err(model_error(
+                &basis_path,
+                format!(
+                    "{m} columns for {} coordinates (3 × the {n} vertices of {TEMPLATE_PLY}): cannot be orthonormal",
+                    basis.rows
+                ),
             ));
         }
         let areas = lumped_vertex_areas(&template);

@@ -11,6 +11,7 @@ mod elastic_distance_geodesic;
 mod elastic_distance_properties;
 mod eval_distances;
 mod finite_results;
+mod fuzz_regressions;
 mod geometry_tape;
 mod h2_cli;
 mod h2_derivatives;
