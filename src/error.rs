@@ -45,6 +45,9 @@ pub enum Defect {
     /// A face has (numerically) zero area where an energy needs its inverse metric.
     #[error("face {face} is degenerate (zero area)")]
     DegenerateFace { face: usize },
+    /// A face whose coordinates are so large that its squared edge lengths overflow f64.
+    #[error("face {face} has coordinates so large that its area overflows f64")]
+    OverflowingFace { face: usize },
     /// A vertex that no face uses, where an energy needs every vertex's area.
     #[error("vertex {vertex} is used by no face (the H2 metric needs its area)")]
     UnreferencedVertex { vertex: usize },

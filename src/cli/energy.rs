@@ -57,6 +57,17 @@ pub(crate) fn run(args: &Args, output: Output) -> CommandResult {
     let path = read_path(&args.meshes)?;
     let result = h2_path_energy(&path, config.h2, config.discretization)
         .map_err(|e| locate(e, &args.meshes))?;
+    let mut values = result.gradient.clone();
+    values.push(result.energy);
+    let meshes = path.meshes();
+    let coordinates: Vec<&[[f64; 3]]> = meshes.iter().map(|m| m.vertices.as_slice()).collect();
+    super::require_finite(
+        "the H2 energy or its gradient",
+        &values,
+        &coordinates,
+        None,
+        false,
+    )?;
     let norm = |g: &[f64]| g.iter().fold(0.0, |s, g| s + g * g).sqrt();
     let (g, k) = (&result.gradient, 3 * path.n_vertices());
     let interior = if g.len() > 2 * k {

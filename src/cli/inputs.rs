@@ -5,7 +5,9 @@ use std::path::{Path, PathBuf};
 use elastica::energy::Discretization;
 use elastica::energy::h2::{DEGENERATE_TOL, H2Metric};
 use elastica::error::{Defect, Error};
-use elastica::mesh::{Mesh, MeshPath, degenerate_faces, read_mesh, read_path};
+use elastica::mesh::{
+    Mesh, MeshPath, degenerate_face_defect, degenerate_faces, read_mesh, read_path,
+};
 
 /// A mesh that carries the H2 metric: in `standard` mode it must have no degenerate face.
 pub(crate) fn read_shape(path: &Path, discretization: Discretization) -> Result<Mesh, Error> {
@@ -51,7 +53,7 @@ pub(crate) fn check_shape(
         return Ok(());
     }
     match degenerate_faces(mesh, DEGENERATE_TOL).first() {
-        Some(&face) => Err(invalid(Defect::DegenerateFace { face })),
+        Some(&face) => Err(invalid(degenerate_face_defect(mesh, face))),
         None => Ok(()),
     }
 }

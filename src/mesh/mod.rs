@@ -16,4 +16,4 @@ pub mod vec3;
 pub use io::{read_mesh, read_path, write_frames, write_mesh};
 pub use path::{Frames, MeshPath};
 pub use types::{BoundingBox, Mesh};
-pub use validate::degenerate_faces;
+pub use validate::{degenerate_face_defect, degenerate_faces};

@@ -73,13 +73,27 @@ pub(crate) fn check_index(face: usize, index: i64, n_vertices: usize) -> Result<
 pub fn degenerate_faces(mesh: &Mesh, tol: f64) -> Vec<usize> {
     (0..mesh.n_faces())
         .filter(|&f| {
-            let [a, b, c] = mesh.corners(f);
-            let (e1, e2, e3) = (vec3::sub(b, a), vec3::sub(c, a), vec3::sub(c, b));
-            let longest = vec3::dot(e1, e1)
-                .max(vec3::dot(e2, e2))
-                .max(vec3::dot(e3, e3));
-            let twice_area = vec3::norm(vec3::cross(e1, e2));
+            let (twice_area, longest) = twice_area_and_longest(mesh, f);
             longest == 0.0 || twice_area <= tol * longest
         })
         .collect()
+}
+
+/// What is wrong with face `f`, one of [`degenerate_faces`]: its size overflows, or it is
+/// degenerate.
+pub fn degenerate_face_defect(mesh: &Mesh, f: usize) -> Defect {
+    match twice_area_and_longest(mesh, f).1.is_finite() {
+        true => Defect::DegenerateFace { face: f },
+        false => Defect::OverflowingFace { face: f },
+    }
+}
+
+/// `(2 a_f, ℓ_max²)` of face `f`.
+fn twice_area_and_longest(mesh: &Mesh, f: usize) -> (f64, f64) {
+    let [a, b, c] = mesh.corners(f);
+    let (e1, e2, e3) = (vec3::sub(b, a), vec3::sub(c, a), vec3::sub(c, b));
+    let longest = vec3::dot(e1, e1)
+        .max(vec3::dot(e2, e2))
+        .max(vec3::dot(e3, e3));
+    (vec3::norm(vec3::cross(e1, e2)), longest)
 }

@@ -528,3 +528,21 @@ pub fn run_stage_with<F: Function>(
     }
     Ok(result)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::Fidelity;
+
+    /// Self-matching leaves only rounding in `⟨S,S⟩ − 2⟨S,T⟩ + ⟨T,T⟩`: it is 0, and so is the
+    /// relative fidelity (no "NaN % of the initial").
+    #[test]
+    fn fidelity_clamps_cancellation_and_reports_exact_matches() {
+        let exact = Fidelity::new(0.1, -1e-18, -3e-19);
+        assert_eq!(
+            (exact.initial, exact.r#final, exact.relative),
+            (0.0, 0.0, 0.0)
+        );
+        let half = Fidelity::new(0.1, 2.0, 1.0);
+        assert_eq!((half.initial, half.r#final, half.relative), (2.0, 1.0, 0.5));
+    }
+}

@@ -29,6 +29,14 @@ fn overflowing_coordinates_and_underflowing_sigma_are_errors() {
         "{message}"
     );
 
+    // the H2 energy of frames whose coordinates overflow names the cause (was: "face 0 is
+    // degenerate (zero area)")
+    let message = run_error(&["energy", "--coeffs", "1,1,1,1,1,1", &far, &far, "--json"]);
+    assert!(
+        message.contains("face 0 has coordinates so large that its area overflows f64"),
+        "{message}"
+    );
+
     let message = run_error(&["varifold", &plain, &plain, "--sigma", "1e-300", "--json"]);
     assert!(
         message.contains("not finite") && message.contains("sigma"),

@@ -52,7 +52,7 @@ use scheme::Scheme;
 use crate::energy::Discretization;
 use crate::error::{Defect, Error, PathPoint};
 use crate::mesh::geometry::FaceIndex;
-use crate::mesh::{Mesh, MeshPath, degenerate_faces};
+use crate::mesh::{Mesh, MeshPath, degenerate_face_defect, degenerate_faces};
 
 /// In `standard` mode a face with `2 a_f ≤ DEGENERATE_TOL · ℓ_max²` (`ℓ_max` its longest edge) in
 /// a frame or a midpoint is an input error; the test is unit-free (see [`degenerate_faces`]).
@@ -253,7 +253,7 @@ impl H2Metric {
             mesh.vertices.clear();
             mesh.vertices.extend(vertices);
             match degenerate_faces(&mesh, DEGENERATE_TOL).first() {
-                Some(&face) => Err(invalid(Some(at), Defect::DegenerateFace { face })),
+                Some(&face) => Err(invalid(Some(at), degenerate_face_defect(&mesh, face))),
                 None => Ok(()),
             }
         };
