@@ -6,9 +6,14 @@
 //! displacement between the two motions (millimetres), the distances before and after, and the
 //! wall time of the search.
 //!
-//! `cargo run --release --example prealign_scans [similarity] [candidates=N] [SOURCE:NN ...]`
+//! `cargo run --release --example prealign_scans [similarity] [candidates=N] [tolerance=X] [coarse=X]
+//! [SOURCE:NN ...]`
 //!
-//! `candidates=N` asks for up to N candidates (default 3). `SOURCE:NN` pairs (e.g.
+//! The last row of each scan, `truth`, is the refinement alone started from the recorded motion:
+//! the distance a perfect start would reach, to compare with the candidates'.
+//!
+//! `candidates=N` asks for up to N candidates (default 3); `tolerance=X` sets
+//! [`PrealignOptions::axis_tolerance`], `coarse=X` [`PrealignOptions::coarse_sigma`]. `SOURCE:NN` pairs (e.g.
 //! `s03_p01:03`) align `grid/SOURCE.ply` to `scans/scan_NN.ply` instead, a body in another pose
 //! than the scan's: the grid poses of a subject share one frame, so the recorded rotation is
 //! still the truth for the rotation (the translation differs with the pose).
@@ -18,7 +23,9 @@ use std::path::Path;
 use elastica::mesh::align::RigidMotion;
 use elastica::mesh::read_mesh;
 use elastica::mesh::vec3;
-use elastica::problem::prealign::{PrealignOptions, prealign_candidates, rotation_angle_between};
+use elastica::problem::prealign::{
+    PrealignOptions, prealign_candidates, prealign_from, rotation_angle_between,
+};
 use serde_json::Value;
 
 fn main() {
@@ -34,6 +41,10 @@ fn main() {
             options.similarity = true;
         } else if let Some(n) = arg.strip_prefix("candidates=") {
             options.candidates = n.parse().expect("candidates=N takes a count");
+        } else if let Some(x) = arg.strip_prefix("coarse=") {
+            options.coarse_sigma = x.parse().expect("coarse=X takes a number");
+        } else if let Some(x) = arg.strip_prefix("tolerance=") {
+            options.axis_tolerance = x.parse().expect("tolerance=X takes a number");
         } else {
             let (source, scan) = arg.split_once(':').expect("a pair is SOURCE:NN");
             pairs.push((
@@ -64,8 +75,15 @@ fn main() {
         let source = read_mesh(root.join(source_name)).expect("source reads");
         let scan = read_mesh(root.join(name)).expect("scan reads");
         let truth = recorded_motion(&entry["rigid_motion"]);
-        let found = prealign_candidates(&source, &scan, &options).expect("prealign succeeds");
+        let mut found = prealign_candidates(&source, &scan, &options).expect("prealign succeeds");
+        // The last row ("truth"): the refinement alone, started from the recorded motion.
+        found.push(prealign_from(&source, &scan, &truth, &options).expect("refinement succeeds"));
         for (rank, pose) in found.iter().enumerate() {
+            let rank = if rank + 1 == found.len() {
+                "truth".to_string()
+            } else {
+                rank.to_string()
+            };
             let angle = rotation_angle_between(&pose.motion.rotation, &truth.rotation);
             let t_err = vec3::distance(pose.motion.translation, truth.translation);
             let max_disp = source

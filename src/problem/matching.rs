@@ -19,8 +19,10 @@
 //! fit a lunge's spread legs). The pre-alignment then offers up to
 //! [`MatchingConfig::prealign_candidates`] distinct poses
 //! ([`crate::problem::prealign::prealign_candidates`]); the first [`SELECTION_STAGES`] stages of
-//! the schedule (the coarse, cheap ones) run from each, and the path of lowest objective
-//! `E + λ·D` at the last of them goes on through the rest of the schedule.
+//! the schedule (the coarse, cheap ones) run from each. Then a race: the candidates whose
+//! objective `E + λ·D` is within [`SELECTION_MARGIN`] of the lowest run the next stage, and so
+//! on; the path of lowest objective when one is left (or the `(σ, λ)` stages are done) goes on
+//! through the rest of the schedule.
 
 use serde::{Deserialize, Serialize};
 
@@ -111,8 +113,8 @@ pub struct MatchingConfig {
     /// [`crate::problem::prealign::prealign_candidates`] with the varifold kernels below.
     pub prealign: Prealign,
     /// How many distinct pre-alignment poses (rotations more than 20° apart) the first
-    /// [`SELECTION_STAGES`] stages are run from before the path of lowest objective is kept
-    /// (default 3, at least 1; 1 solves from the best rigid fit alone). Unused with
+    /// [`SELECTION_STAGES`] stages are run from before the race of [`SELECTION_MARGIN`] keeps
+    /// the path of lowest objective (default 3, at least 1; 1 solves from the best rigid fit alone). Unused with
     /// `prealign = "none"`.
     pub prealign_candidates: usize,
     /// Kernels, discretisation, precision and truncation of the varifold fidelity and of the
@@ -280,18 +282,27 @@ impl<E: PathEnergy> Function for Matching<'_, E> {
 /// stages, when the schedule is shorter).
 pub const SELECTION_STAGES: usize = 2;
 
-/// A pre-alignment candidate from which [`match_meshes`] ran the selection stages.
+/// After the selection stages, every candidate whose objective is within this fraction of the
+/// best one runs the next stage too, and so on until one is left or the `(σ, λ)` schedule ends:
+/// near-ties at coarse σ are decided at a finer one. (Measured: a squat matched to an
+/// arms-raised scan leaves its upright and an upside-down pose 1 % apart after the selection
+/// stages, and 25 % apart one stage later.)
+pub const SELECTION_MARGIN: f64 = 0.1;
+
+/// A pre-alignment candidate from which [`match_meshes`] ran the selection stages (and the
+/// race's further stages while it stayed within the margin).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct CandidateTrial {
     /// The pose the path started from (its rotation, translation and rigid-fit distances).
     pub prealignment: Prealignment,
     /// The objective `E + λ·D` (plus `λ·D(q⁰, S)` when symmetric) at the end of the last
-    /// selection stage, the selection criterion.
+    /// stage it ran before the race ended for it, the selection criterion.
     pub objective: f64,
     /// Its parts: the path energy `E` and the fidelity `D(q^{N−1}, T)` (unit⁴).
     pub energy: f64,
     pub fidelity: f64,
-    /// Solver iterations and wall time (s) of its selection stages.
+    /// Stages it ran, and their solver iterations and wall time (s).
+    pub stages: usize,
     pub iterations: usize,
     pub seconds: f64,
     /// Whether the rest of the schedule continued from this candidate's path.
@@ -307,6 +318,7 @@ impl CandidateTrial {
             objective: last.objective,
             energy: last.terms.energy.unwrap_or(f64::NAN),
             fidelity: last.terms.fidelity.unwrap_or(f64::NAN),
+            stages: reports.len(),
             iterations: reports.iter().map(|r| r.iterations).sum(),
             seconds: reports.iter().map(|r| r.seconds).sum(),
             chosen: false,
@@ -506,7 +518,7 @@ where
         base,
         ctx,
     };
-    let (selection, rest) = stages.split_at(SELECTION_STAGES.min(stages.len()));
+    let selection = &stages[..SELECTION_STAGES.min(stages.len())];
 
     let poses: Vec<Option<Prealignment>> = match config.prealign {
         Prealign::None => vec![None],
@@ -533,40 +545,86 @@ where
     };
     ctx.plan_stages(
         poses.len() * selection.len()
-            + rest.len()
+            + (stages.len() - selection.len())
             + config.multires_levels
             + config.frames.len().saturating_sub(1),
     );
     let several = poses.len() > 1;
-    let mut states = Vec::with_capacity(poses.len());
-    let mut candidates = Vec::new();
-    for (c, pose) in poses.iter().enumerate() {
-        let moved = pose.map_or_else(|| source.clone(), |p| p.apply_to_mesh(source));
-        let mut state = schedule.start(moved);
-        let prefix = if several {
+    let prefix = |c: usize| {
+        if several {
             format!("candidate {c}: ")
         } else {
             String::new()
-        };
-        schedule.run_schedule(&mut state, selection, 0, &prefix)?;
-        if let Some(pose) = pose {
-            candidates.push(CandidateTrial::new(*pose, &state.reports));
         }
-        states.push(state);
+    };
+    let mut states = Vec::with_capacity(poses.len());
+    for (c, pose) in poses.iter().enumerate() {
+        let moved = pose.map_or_else(|| source.clone(), |p| p.apply_to_mesh(source));
+        let mut state = schedule.start(moved);
+        schedule.run_schedule(&mut state, selection, 0, &prefix(c))?;
+        states.push(Some(state));
+    }
+    // The race: candidates within the margin of the best objective run the next stage too.
+    let mut trials: Vec<Option<CandidateTrial>> = vec![None; poses.len()];
+    let mut alive: Vec<usize> = (0..poses.len()).collect();
+    let mut next = selection.len();
+    let objective = |states: &[Option<PathState<E>>], c: usize| {
+        let state = states[c]
+            .as_ref()
+            .expect("a candidate in the race has a state");
+        state
+            .reports
+            .last()
+            .expect("a schedule has a stage")
+            .objective
+    };
+    loop {
+        let best = alive
+            .iter()
+            .map(|&c| objective(&states, c))
+            .fold(f64::INFINITY, f64::min);
+        let (close, out): (Vec<usize>, Vec<usize>) = alive
+            .iter()
+            .partition(|&&c| objective(&states, c) <= (1.0 + SELECTION_MARGIN) * best);
+        for c in out {
+            let state = states[c]
+                .take()
+                .expect("a candidate in the race has a state");
+            trials[c] = poses[c].map(|pose| CandidateTrial::new(pose, &state.reports));
+        }
+        alive = close;
+        if alive.len() <= 1 || next == stages.len() {
+            break;
+        }
+        ctx.plan_stages(alive.len() - 1);
+        for &c in &alive {
+            let state = states[c]
+                .as_mut()
+                .expect("a candidate in the race has a state");
+            schedule.run_schedule(state, &stages[next..=next], next, &prefix(c))?;
+        }
+        next += 1;
     }
     // The first of equal objectives (the better rigid fit) is chosen.
-    let best = candidates
+    let best = *alive
         .iter()
-        .enumerate()
-        .min_by(|a, b| a.1.objective.total_cmp(&b.1.objective))
-        .map_or(0, |(c, _)| c);
+        .min_by(|&&a, &&b| objective(&states, a).total_cmp(&objective(&states, b)))
+        .expect("the race keeps a candidate");
+    for &c in &alive {
+        let state = states[c]
+            .as_ref()
+            .expect("a candidate in the race has a state");
+        trials[c] = poses[c].map(|pose| CandidateTrial::new(pose, &state.reports));
+    }
+    let mut candidates: Vec<CandidateTrial> = trials.into_iter().flatten().collect();
     if let Some(trial) = candidates.get_mut(best) {
         trial.chosen = true;
     }
     let prealignment = poses[best];
-    let mut state = states.swap_remove(best);
-
-    schedule.run_schedule(&mut state, rest, selection.len(), "")?;
+    let mut state = states[best]
+        .take()
+        .expect("the chosen candidate has a state");
+    schedule.run_schedule(&mut state, &stages[next..], next, "")?;
     let last_stage = *stages.last().expect("validated: at least one stage");
     for level in 0..config.multires_levels {
         let sub = subdivide_midpoint(&state.mesh);

@@ -4,6 +4,9 @@
 //! Registered samples are fixed end frames; unregistered samples (any
 //! connectivity) enter through varifold end terms `λ·D(q_i^{N−1}, f_i)`,
 //! the mean living in the template's connectivity.
+//!
+//! Registered samples in vertex space under the H2 metric are preconditioned by the assembled
+//! metric model of the whole star of paths ([`PathPreconditioner::star`]).
 
 use serde::{Deserialize, Serialize};
 
@@ -20,7 +23,10 @@ use crate::mesh::path::mesh_of;
 use crate::mesh::{Frames, Mesh};
 use crate::problem::matching::FidelityStage;
 use crate::problem::path::{PathEnergy, h2_terms};
-use crate::problem::solve::{Fidelity, SolveContext, SolverConfig, StageReport, run_stage};
+use crate::problem::precondition::PathPreconditioner;
+use crate::problem::solve::{
+    Fidelity, SolveContext, SolverConfig, StageAids, StageReport, run_stage_with,
+};
 
 /// Settings of [`karcher_mean`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -251,7 +257,16 @@ pub fn karcher_mean<E: PathEnergy, M: FrameMap>(
             ),
             None => "mean".to_string(),
         };
-        let (xs, mut report) = run_stage(&label, &problem, &x, &config.solver, ctx)?;
+        let mut aids = StageAids::default();
+        if let (true, Some(metric), Samples::Registered(_)) = (
+            config.solver.precondition && map.is_vertex_space(),
+            energy.h2_metric(),
+            samples,
+        ) {
+            let p = PathPreconditioner::star(metric, config.frames, n_paths)?;
+            aids.preconditioner = Some(Box::new(p));
+        }
+        let (xs, mut report) = run_stage_with(&label, &problem, aids, &x, &config.solver, ctx)?;
         let tape = autodiff::Tape::<f64>::new();
         let (e, f) = problem.parts(tape.constant(xs.len(), 1, &xs));
         report.terms.energy = Some(e.item());

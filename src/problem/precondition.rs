@@ -98,8 +98,53 @@ impl PathPreconditioner {
     /// Factorises the assembled model of the whole path (module head) instead of the product
     /// form: one Cholesky factorisation of `m · 3n` unknowns per refresh.
     pub fn coupled(mut self, n_frames: usize) -> Result<Self, Error> {
-        self.coupled = Some(Coupled::new(&self.pattern, n_frames, &self.free)?);
+        let position = |f: usize| self.free.iter().position(|&g| g == f);
+        let steps: Vec<_> = (0..n_frames - 1)
+            .map(|s| (position(s), position(s + 1)))
+            .filter(|(a, b)| a.is_some() || b.is_some())
+            .collect();
+        self.coupled = Some(Coupled::new(&self.pattern, self.free.len(), steps)?);
         Ok(self)
+    }
+
+    /// The assembled model (module head) of a Karcher mean's star of `n_paths` paths of
+    /// `n_frames` frames each: every path runs from the shared mean `μ` through `n_frames − 2`
+    /// free frames to its fixed sample. The variables are `μ`, then each path's free frames in
+    /// order (`1 + n_paths·(n_frames − 2)` frames); `P` is the sum of all the paths' step
+    /// models, so `μ`'s block gathers one step of every path.
+    pub fn star(metric: &H2Metric, n_frames: usize, n_paths: usize) -> Result<Self, Error> {
+        if n_frames < 2 || n_paths == 0 {
+            return Err(Error::BadParameter {
+                name: "preconditioner frames".into(),
+                message: format!("{n_paths} paths of {n_frames} frames do not make a mean"),
+            });
+        }
+        let inner = n_frames - 2;
+        let m = 1 + n_paths * inner;
+        let mut steps = Vec::with_capacity(n_paths * (n_frames - 1));
+        for i in 0..n_paths {
+            // positions of the path's frames μ = q⁰, q¹ … q^{N−2}; the sample q^{N−1} is fixed
+            let chain: Vec<usize> = std::iter::once(0)
+                .chain((0..inner).map(|j| 1 + i * inner + j))
+                .collect();
+            steps.extend(chain.windows(2).map(|w| (Some(w[0]), Some(w[1]))));
+            steps.push((chain.last().copied(), None));
+        }
+        let pattern = metric.matrix_pattern()?;
+        Ok(PathPreconditioner {
+            coupled: Some(Coupled::new(&pattern, m, steps)?),
+            metric: metric.clone(),
+            end: None,
+            pattern,
+            mix: Vec::new(),
+            scale: 0.5 / metric.tau(n_frames).max(1.0),
+            free: (0..m).collect(),
+            factors: Vec::new(),
+            built_at: Vec::new(),
+            size: 0.0,
+            work: Vec::new(),
+            factorisations: 0,
+        })
     }
 
     /// Adds the curvature of a fidelity term on the last free frame (whose value at the shape
@@ -254,8 +299,8 @@ impl Preconditioner for PathPreconditioner {
 /// frames (frame `a`'s unknowns at `a·k..(a+1)·k`) and, once formed, its factorisation.
 struct Coupled {
     pattern: SymmetricPattern,
-    /// Per step touching a free frame: the free positions `(a, b)` of its frames (`b = a + 1`
-    /// when both are free), in step order.
+    /// Per step touching a free frame: the free positions `(a, b)` of its frames, in step
+    /// order.
     steps: Vec<(Option<usize>, Option<usize>)>,
     /// Frame entries `(r, c)` with `r ≠ c` (their transposes fill the off-diagonal blocks).
     off_diagonal: Vec<usize>,
@@ -263,13 +308,14 @@ struct Coupled {
 }
 
 impl Coupled {
-    fn new(frame: &MetricPattern, n_frames: usize, free: &[usize]) -> Result<Self, Error> {
-        let (m, k) = (free.len(), frame.dim());
-        let position = |f: usize| free.iter().position(|&g| g == f);
-        let steps: Vec<_> = (0..n_frames - 1)
-            .map(|s| (position(s), position(s + 1)))
-            .filter(|(a, b)| a.is_some() || b.is_some())
-            .collect();
+    /// The pattern of `m` free frames joined by `steps` (pairs of free positions, `None` for a
+    /// fixed frame; each step touches a free frame).
+    fn new(
+        frame: &MetricPattern,
+        m: usize,
+        steps: Vec<(Option<usize>, Option<usize>)>,
+    ) -> Result<Self, Error> {
+        let k = frame.dim();
         let entries = frame.entries();
         let off_diagonal: Vec<usize> = (0..entries.len())
             .filter(|&e| entries[e].0 != entries[e].1)

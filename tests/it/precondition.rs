@@ -294,3 +294,119 @@ fn preconditioned_matching_stages_converge_sooner() {
         total(&without)
     );
 }
+
+/// The star model of a Karcher mean of `n_paths` paths of `n_frames` frames, all frames at `q`,
+/// inverts the frozen Hessian `2τ Σ_steps (D_s ⊗ I)ᵀ G (D_s ⊗ I)`: a step between free frames
+/// `a`, `b` adds `G (v_a − v_b)` at `a` and `G (v_b − v_a)` at `b`, a step into the fixed
+/// sample adds `G v_a`.
+#[test]
+fn star_preconditioner_inverts_the_frozen_mean_hessian() {
+    let (metric, q) = bent_sphere_metric();
+    let (n3, n_frames, n_paths) = (q.len(), 4, 3);
+    let inner = n_frames - 2;
+    let m = 1 + n_paths * inner;
+    let pattern = metric.matrix_pattern().unwrap();
+    let g = metric.matrix_values(&pattern, &q);
+    let v: Vec<f64> = (0..m * n3)
+        .map(|i| ((i * 5 % 13) as f64 - 6.0) * 0.1)
+        .collect();
+    let mut hv = vec![0.0; m * n3];
+    let mut gd = vec![0.0; n3];
+    let two_tau = 2.0 * metric.tau(n_frames);
+    for i in 0..n_paths {
+        let chain: Vec<usize> = std::iter::once(0)
+            .chain((0..inner).map(|j| 1 + i * inner + j))
+            .collect();
+        let mut add = |a: usize, b: Option<usize>| {
+            let d: Vec<f64> = (0..n3)
+                .map(|k| v[a * n3 + k] - b.map_or(0.0, |b| v[b * n3 + k]))
+                .collect();
+            pattern.multiply(&g, &d, &mut gd);
+            for k in 0..n3 {
+                hv[a * n3 + k] += two_tau * gd[k];
+                if let Some(b) = b {
+                    hv[b * n3 + k] -= two_tau * gd[k];
+                }
+            }
+        };
+        for w in chain.windows(2) {
+            add(w[0], Some(w[1]));
+        }
+        add(*chain.last().unwrap(), None);
+    }
+    let mut p = PathPreconditioner::star(&metric, n_frames, n_paths).unwrap();
+    let mut z = vec![0.0; m * n3];
+    assert!(p.apply(&q.repeat(m), &hv, &mut z));
+    let error = z
+        .iter()
+        .zip(&v)
+        .fold(0.0f64, |e, (a, b)| e.max((a - b).abs()));
+    assert!(error < 1e-8, "P⁻¹ H v differs from v by {error:e}");
+    assert!(PathPreconditioner::star(&metric, 1, n_paths).is_err());
+    assert!(PathPreconditioner::star(&metric, n_frames, 0).is_err());
+}
+
+/// A registered Karcher mean on a fine sphere reaches its gradient tolerance with the star
+/// preconditioner, in fewer iterations than plain L-BFGS, to an objective no worse.
+#[test]
+fn preconditioned_mean_converges_on_a_fine_mesh() {
+    use elastica::energy::latent::VertexSpace;
+    use elastica::mesh::geometry::FaceIndex;
+    use elastica::problem::mean::{MeanConfig, Samples, karcher_mean};
+    let sphere = icosphere(3, 1.0);
+    let samples: Vec<Vec<f64>> = [(Axis::X, 0.8), (Axis::Y, -0.6), (Axis::Z, 0.7)]
+        .iter()
+        .map(|&(axis, angle)| bend(&sphere, axis, angle).positions_flat())
+        .collect();
+    let metric = H2Metric::new(
+        &sphere.faces,
+        sphere.n_vertices(),
+        DEFAULTS,
+        Discretization::Standard,
+    )
+    .unwrap();
+    let faces = FaceIndex::new(&sphere.faces, sphere.n_vertices()).unwrap();
+    let solve = |precondition: bool| {
+        let config = MeanConfig {
+            solver: SolverConfig {
+                max_iterations: 300,
+                ftol: 1e-15,
+                precondition,
+                ..MeanConfig::default().solver
+            },
+            ..MeanConfig::default()
+        };
+        karcher_mean(
+            &metric,
+            &VertexSpace {
+                n_vertices: sphere.n_vertices(),
+            },
+            &faces,
+            &sphere.positions_flat(),
+            &Samples::Registered(&samples),
+            &config,
+            &SolveContext::default(),
+        )
+        .unwrap()
+        .reports
+        .remove(0)
+    };
+    let (with, without) = (solve(true), solve(false));
+    println!(
+        "preconditioned: {} iterations ({}), E = {}; plain: {} iterations ({}), E = {}",
+        with.iterations,
+        with.stop_reason,
+        with.objective,
+        without.iterations,
+        without.stop_reason,
+        without.objective
+    );
+    assert_eq!(with.stop_reason, "gradient_tolerance");
+    assert!(with.objective <= without.objective * (1.0 + 1e-9));
+    assert!(
+        without.iterations > 2 * with.iterations,
+        "plain L-BFGS took {} iterations, preconditioned {}",
+        without.iterations,
+        with.iterations
+    );
+}
