@@ -151,8 +151,8 @@ impl Function for FrameFidelity<'_> {
 ///
 /// with `K = Bᵀ G B` the pullback of the H2 metric matrix `G` at the mean free frame, `T = DᵀD`
 /// the time matrix restricted to the free frames (`D` the `(N−1) × N` difference), and the
-/// fidelity Hessians (from `m` Hessian-vector products each) projected onto the positive
-/// semidefinite cone. `P` is dense (`free·m` square, a few hundred) and factorised once.
+/// fidelity Hessians (by central differences of `m` pairs of gradients each) projected onto
+/// the positive semidefinite cone. `P` is dense (`free·m` square, a few hundred) and factorised once.
 pub struct LatentPreconditioner {
     factor: nalgebra::Cholesky<f64, nalgebra::Dyn>,
 }
@@ -216,15 +216,28 @@ impl LatentPreconditioner {
                 target,
                 lambda: problem.lambda,
             };
-            let mut h = DMatrix::<f64>::zeros(m, m);
-            let (mut e, mut hv) = (vec![0.0; m], vec![0.0; m]);
+            // Column j by central differences of the gradient, (∇f(α + h e_j) − ∇f(α − h e_j)) / 2h
+            // with h = 10⁻⁵ (1 + |α|∞): the fidelity's gradient runs the vectorised varifold
+            // kernel, an exact Hessian-vector product its scalar dual-number version, several
+            // times slower per direction. The truncation error O(h²) and the rounding O(ε/h)
+            // of the difference are far below what a preconditioner needs: it only steers the
+            // solver, the objective and its gradient stay exact.
+            let alpha = &codes[*frame];
+            let h = 1e-5 * (1.0 + alpha.iter().fold(0.0f64, |a, v| a.max(v.abs())));
+            let mut point = alpha.clone();
+            let (mut plus, mut minus) = (vec![0.0; m], vec![0.0; m]);
+            let mut h_matrix = DMatrix::<f64>::zeros(m, m);
             for j in 0..m {
-                e.iter_mut()
-                    .enumerate()
-                    .for_each(|(i, v)| *v = f64::from(i == j));
-                autodiff::hvp(&fidelity, &mut tape, &codes[*frame], &e, &mut hv, None);
-                h.column_mut(j).copy_from_slice(&hv);
+                point[j] = alpha[j] + h;
+                autodiff::gradient(&fidelity, &mut tape, &point, &mut plus);
+                point[j] = alpha[j] - h;
+                autodiff::gradient(&fidelity, &mut tape, &point, &mut minus);
+                point[j] = alpha[j];
+                for (i, (a, b)) in plus.iter().zip(&minus).enumerate() {
+                    h_matrix[(i, j)] = (a - b) / (2.0 * h);
+                }
             }
+            let h = h_matrix;
             let h = (&h + h.transpose()) * 0.5;
             let eig = SymmetricEigen::new(h);
             let clamped = eig.eigenvalues.map(|l| l.max(0.0));
