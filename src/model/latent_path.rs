@@ -151,8 +151,8 @@ impl Function for FrameFidelity<'_> {
 ///
 /// with `K = Bᵀ G B` the pullback of the H2 metric matrix `G` at the mean free frame, `T = DᵀD`
 /// the time matrix restricted to the free frames (`D` the `(N−1) × N` difference), and the
-/// fidelity Hessians (by central differences of `m` pairs of gradients each) projected onto
-/// the positive semidefinite cone. `P` is dense (`free·m` square, a few hundred) and factorised once.
+/// fidelity Hessians (by forward differences of `m + 1` gradients each) projected onto the
+/// positive semidefinite cone. `P` is dense (`free·m` square, a few hundred) and factorised once.
 pub struct LatentPreconditioner {
     factor: nalgebra::Cholesky<f64, nalgebra::Dyn>,
 }
@@ -216,25 +216,25 @@ impl LatentPreconditioner {
                 target,
                 lambda: problem.lambda,
             };
-            // Column j by central differences of the gradient, (∇f(α + h e_j) − ∇f(α − h e_j)) / 2h
-            // with h = 10⁻⁵ (1 + |α|∞): the fidelity's gradient runs the vectorised varifold
-            // kernel, an exact Hessian-vector product its scalar dual-number version, several
-            // times slower per direction. The truncation error O(h²) and the rounding O(ε/h)
-            // of the difference are far below what a preconditioner needs: it only steers the
-            // solver, the objective and its gradient stay exact.
+            // Column j by a forward difference of the gradient, (∇f(α + h e_j) − ∇f(α)) / h with
+            // h = 10⁻⁵ (1 + |α|∞), then symmetrised: the fidelity's gradient runs the vectorised
+            // varifold kernel, an exact Hessian-vector product its scalar dual-number version,
+            // several times slower per direction. The O(h) truncation and O(ε/h) rounding
+            // errors are far below what a preconditioner needs: it only steers the solver, the
+            // objective and its gradient stay exact.
             let alpha = &codes[*frame];
             let h = 1e-5 * (1.0 + alpha.iter().fold(0.0f64, |a, v| a.max(v.abs())));
+            let mut at = vec![0.0; m];
+            autodiff::gradient(&fidelity, &mut tape, alpha, &mut at);
             let mut point = alpha.clone();
-            let (mut plus, mut minus) = (vec![0.0; m], vec![0.0; m]);
+            let mut moved = vec![0.0; m];
             let mut h_matrix = DMatrix::<f64>::zeros(m, m);
             for j in 0..m {
                 point[j] = alpha[j] + h;
-                autodiff::gradient(&fidelity, &mut tape, &point, &mut plus);
-                point[j] = alpha[j] - h;
-                autodiff::gradient(&fidelity, &mut tape, &point, &mut minus);
+                autodiff::gradient(&fidelity, &mut tape, &point, &mut moved);
                 point[j] = alpha[j];
-                for (i, (a, b)) in plus.iter().zip(&minus).enumerate() {
-                    h_matrix[(i, j)] = (a - b) / (2.0 * h);
+                for (i, (a, b)) in moved.iter().zip(&at).enumerate() {
+                    h_matrix[(i, j)] = (a - b) / h;
                 }
             }
             let h = h_matrix;
