@@ -17,11 +17,12 @@
 //! * `srnf`: `d = √(Σ_f |q_f − R q′_f|²)`, `q = N/√|N|` (unit; `q` of `R y + t` is `R q(y)`);
 //! * `varifold`: `d = √max(D, 0)`, `D = ⟨S,S⟩ − 2⟨S,T⟩ + ⟨T,T⟩` (unit², no alignment).
 
+use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::energy::elastic_distance::{ElasticDistance, ElasticParams};
 use crate::energy::srnf::srnf_values;
-use crate::energy::varifold::{VarifoldParams, inner_product};
+use crate::energy::varifold::{VarifoldParams, VarifoldSurfaces};
 use crate::error::Error;
 use crate::mesh::Mesh;
 use crate::mesh::align::kabsch;
@@ -151,19 +152,25 @@ pub fn srnf_distances(items: &[Item], tick: &(dyn Fn() + Sync)) -> Result<Distan
     })
 }
 
-/// The varifold distances of single meshes of any connectivity.
+/// The varifold distances of single meshes of any connectivity, the meshes prepared once
+/// ([`VarifoldSurfaces`]).
 pub fn varifold_distances(
     items: &[Item],
     params: &VarifoldParams,
     tick: &(dyn Fn() + Sync),
 ) -> Result<DistanceMatrix, Error> {
     params.validate()?;
-    let shapes = meshes(items, "varifold", false)?;
-    let selves = per_item(items, tick, |item| {
-        inner_product(&item.frames[0], &item.frames[0], params)
-    })?;
-    pairwise(shapes.len(), tick, |i, j| {
-        let cross = inner_product(shapes[i], shapes[j], params)?;
+    let surfaces = VarifoldSurfaces::new(&meshes(items, "varifold", false)?, *params)?;
+    let selves: Vec<f64> = (0..surfaces.len())
+        .into_par_iter()
+        .map(|i| {
+            let value = surfaces.inner_product(i, i);
+            tick();
+            value
+        })
+        .collect();
+    pairwise(surfaces.len(), tick, |i, j| {
+        let cross = surfaces.inner_product(i, j);
         Ok((selves[i] - 2.0 * cross + selves[j]).max(0.0).sqrt())
     })
 }

@@ -25,15 +25,16 @@
 //! it chooses σ and r per data set by the best test score over a grid (`σ ∈ 10^[−3, 1]`,
 //! `r ≤ 50…140` for sequences of hundreds of frames).
 //!
-//! Each entry of the band is one [`inner_product`] (the varifold module's fused kernels), the
-//! pairs of the band in parallel.
+//! The frames are prepared once ([`VarifoldSurfaces`]: faces, clusters of the truncation), then
+//! each entry of the band is one pair loop of the varifold module's fused kernels, the pairs of
+//! the band in parallel.
 
 use nalgebra::{DMatrix, SymmetricEigen};
 use serde::Serialize;
 
 use rayon::prelude::*;
 
-use crate::energy::varifold::{OrientationKernel, VarifoldParams, inner_product};
+use crate::energy::varifold::{OrientationKernel, VarifoldParams, VarifoldSurfaces};
 use crate::error::Error;
 use crate::mesh::Mesh;
 use crate::mesh::align::{Centring, centred};
@@ -97,8 +98,9 @@ impl GramHankelParams {
 }
 
 /// The band `|a − b| < width` of the Gram matrix `J` of `frames` (row-major `T × T`, zero
-/// outside the band), centred and normalised as `params` says: one [`inner_product`] per pair,
-/// the pairs in parallel (the values do not depend on the thread count).
+/// outside the band), centred and normalised as `params` says: the frames prepared once, then
+/// one [`VarifoldSurfaces::inner_product`] per pair, the pairs in parallel (the values do not
+/// depend on the thread count).
 pub fn gram_band(
     frames: &[Mesh],
     params: &GramHankelParams,
@@ -116,10 +118,11 @@ pub fn gram_band(
     let pairs: Vec<(usize, usize)> = (0..t)
         .flat_map(|a| (a..t.min(a + width)).map(move |b| (a, b)))
         .collect();
-    let values = pairs
+    let surfaces = VarifoldSurfaces::new(&moved, params.varifold)?;
+    let values: Vec<f64> = pairs
         .par_iter()
-        .map(|&(a, b)| inner_product(&moved[a], &moved[b], &params.varifold))
-        .collect::<Result<Vec<f64>, Error>>()?;
+        .map(|&(a, b)| surfaces.inner_product(a, b))
+        .collect();
     let mut j = vec![0.0; t * t];
     for (&(a, b), &value) in pairs.iter().zip(&values) {
         j[a * t + b] = value;

@@ -5,6 +5,7 @@
 //!
 //! Every error names the manifest and the line (1-based, the header is line 1).
 
+use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 
 use rayon::prelude::*;
@@ -88,13 +89,17 @@ impl Manifest {
             .into_iter()
             .map(|c| c.trim().to_string())
             .collect();
-        for (k, name) in columns.iter().enumerate() {
-            if name.is_empty() || columns[..k].contains(name) {
+        let mut seen = HashSet::with_capacity(columns.len());
+        for name in &columns {
+            if name.is_empty() {
+                return Err(bad(file, header_line, name, "a non-empty column name"));
+            }
+            if !seen.insert(name.as_str()) {
                 return Err(bad(
                     file,
                     header_line,
                     name,
-                    "a distinct non-empty column name",
+                    "a column name not already in the header",
                 ));
             }
         }

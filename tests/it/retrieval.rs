@@ -5,8 +5,9 @@
 use std::path::Path;
 
 use elastica::energy::elastic_distance::{ElasticDistance, ElasticParams};
+use elastica::energy::varifold::{Precision, inner_product};
 use elastica::mesh::Mesh;
-use elastica::mesh::align::RigidMotion;
+use elastica::mesh::align::{Centring, RigidMotion, centred};
 use elastica::mesh::generators::{Axis, bend, capped_cylinder, icosphere, twist, uv_torus};
 use elastica::retrieval::convex::{
     DIRECTION_GRID, Descriptor, breadths, descriptor, direction_grid, distinct_up_to_sign,
@@ -367,6 +368,57 @@ fn gram_hankel_is_invariant_to_time_shift_and_duration() {
     assert!(d.sqrt() > 1e-3);
 }
 
+#[test]
+fn gram_band_equals_the_per_pair_inner_products_on_any_thread_count() {
+    // frames prepared once against one varifold `inner_product` per pair of centred frames:
+    // σ small against the 1-long cylinder, so the truncation skips blocks
+    let base = capped_cylinder(24, 12, 0.3, 1.0);
+    let frames: Vec<Mesh> = (0..7)
+        .map(|t| {
+            twist(
+                &bend(&base, Axis::X, 0.15 * t as f64),
+                Axis::Z,
+                0.1 * t as f64,
+            )
+        })
+        .collect();
+    let moved: Vec<Mesh> = frames
+        .iter()
+        .map(|f| centred(f, Centring::AreaWeighted).0)
+        .collect();
+    let (t, width) = (frames.len(), 3);
+    for (precision, tolerance) in [(Precision::F64, 1e-12), (Precision::F32, 1e-5)] {
+        let mut params = GramHankelParams::new(0.1, width);
+        params.normalise = false;
+        params.varifold.precision = precision;
+        params.varifold.truncation = 1e-6;
+        let band = |threads: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| gram_band(&frames, &params, width).unwrap())
+        };
+        let j = band(1);
+        assert_eq!(j, band(2), "{precision:?}: the thread count changes J");
+        for a in 0..t {
+            for b in 0..t {
+                let value = j[a * t + b];
+                if a.abs_diff(b) >= width {
+                    assert_eq!(value, 0.0);
+                    continue;
+                }
+                let (s, r) = (a.min(b), a.max(b));
+                let expected = inner_product(&moved[s], &moved[r], &params.varifold).unwrap();
+                assert!(
+                    (value - expected).abs() <= tolerance * expected.abs(),
+                    "{precision:?} J[{a}][{b}] = {value}, per pair {expected}"
+                );
+            }
+        }
+    }
+}
+
 fn matrix(rows: &[&[f64]]) -> DistanceMatrix {
     DistanceMatrix::new(
         rows.len(),
@@ -667,6 +719,14 @@ fn manifest_parser_reports_lines() {
     assert!(err("path,subject\na.ply,s0\nb.ply\n").contains("line 3"));
     assert!(err("path,subject\na.ply,s0\n\"b.ply,s1\n").contains("line 3"));
     assert!(err("path,path\n").contains("line 1"));
+    // a duplicated column is named with its line, also in a wide header
+    let wide: Vec<String> = (0..2000).map(|k| format!("c{k}")).collect();
+    let error = err(&format!("\npath,{},c1234\n", wide.join(",")));
+    assert!(
+        error.contains("line 2") && error.contains("\"c1234\"") && error.contains("already"),
+        "{error}"
+    );
+    assert!(err("path,,subject\n").contains("non-empty column name"));
     assert!(err("path,subject\n").contains("at least one data line"));
     assert!(err("").contains("line 1"));
 

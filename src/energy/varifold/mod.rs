@@ -10,7 +10,8 @@
 //! distance is `D(S, T) = ⟨S,S⟩ − 2⟨S,T⟩ + ⟨T,T⟩` (unit⁴ when `ζ` is dimensionless: areas are
 //! unit², σ is a length in the mesh's unit).
 //!
-//! [`VarifoldTarget`] caches the target's faces and `⟨T,T⟩` for one parameter set;
+//! [`VarifoldTarget`] caches the target's faces and `⟨T,T⟩` for one parameter set, and
+//! [`VarifoldSurfaces`] the faces of many meshes for their pairwise inner products;
 //! [`varifold_distance`] records `D` on the tape as one fused op (value and gradient formed in
 //! one pass over the face pairs, see `op`), so it runs on `f64` and, for Hessian-vector
 //! products, on dual numbers. [`varifold`] is the plain convenience on two meshes.
@@ -30,9 +31,11 @@ mod pairs;
 mod params;
 mod symmetric;
 
+use std::borrow::Borrow;
 use std::sync::Arc;
 
 use autodiff::{Scalar, Tape, Var};
+use rayon::prelude::*;
 
 use crate::error::Error;
 use crate::mesh::Mesh;
@@ -53,21 +56,12 @@ struct TargetData {
 }
 
 impl TargetData {
-    /// Prepares `mesh`; `⟨T,T⟩` only when `with_self`.
+    /// Prepares `mesh` relative to its mean face centre; `⟨T,T⟩` only when `with_self`.
     fn new(mesh: &Mesh, params: VarifoldParams, with_self: bool) -> Result<Self, Error> {
         params.validate()?;
         let (centres, normals) = mesh_rows(mesh)?;
-        let n = (centres.len() / 3).max(1) as f64;
-        let origin: [f64; 3] =
-            std::array::from_fn(|i| centres.iter().skip(i).step_by(3).sum::<f64>() / n);
-        let frame = Frame::new(&params, origin);
-        let mut data = TargetData {
-            params,
-            origin,
-            f64: prepare(&centres, &normals, &frame, |x| x),
-            f32: prepare(&centres, &normals, &frame, |x| x as f32),
-            self_term: 0.0,
-        };
+        let origin = mean_centre(&[&centres]);
+        let mut data = TargetData::at(&centres, &normals, params, origin);
         if with_self {
             let (value, _) = op::evaluate(Terms {
                 params: &params,
@@ -82,6 +76,30 @@ impl TargetData {
         }
         Ok(data)
     }
+
+    /// The faces of row-major `centres` and area-normals `normals` in both precisions, centres
+    /// relative to `origin` (unit); no self term (0).
+    fn at(centres: &[f64], normals: &[f64], params: VarifoldParams, origin: [f64; 3]) -> Self {
+        let frame = Frame::new(&params, origin);
+        TargetData {
+            params,
+            origin,
+            f64: prepare(centres, normals, &frame, |x| x),
+            f32: prepare(centres, normals, &frame, |x| x as f32),
+            self_term: 0.0,
+        }
+    }
+}
+
+/// The mean of the row-major face centres of all `sets` (unit; the origin for an empty input).
+fn mean_centre(sets: &[&[f64]]) -> [f64; 3] {
+    let n = (sets.iter().map(|c| c.len() / 3).sum::<usize>()).max(1) as f64;
+    std::array::from_fn(|i| {
+        sets.iter()
+            .map(|c| c.iter().skip(i).step_by(3).sum::<f64>())
+            .sum::<f64>()
+            / n
+    })
 }
 
 /// A target mesh prepared for one parameter set: its faces as structure-of-arrays in spatial
@@ -135,6 +153,56 @@ pub fn inner_product(a: &Mesh, b: &Mesh, params: &VarifoldParams) -> Result<f64,
         want_grad: false,
     });
     Ok(value)
+}
+
+/// Meshes prepared once for many inner products `⟨S_a, S_b⟩` under one parameter set, e.g. the
+/// Gram matrix `J_ab` of the frames of a motion. Each mesh is validated and its faces are laid
+/// out once in their clusters, in both precisions, centres relative to one origin shared by all
+/// (the mean face centre over all the meshes, unit), so that
+/// [`VarifoldSurfaces::inner_product`] is only the pair loop of [`inner_product`] (the same
+/// kernels and truncation): equal to it up to rounding (the origin differs).
+pub struct VarifoldSurfaces {
+    params: VarifoldParams,
+    surfaces: Vec<TargetData>,
+}
+
+impl VarifoldSurfaces {
+    /// Validates `params` and every mesh, and prepares them (in parallel, in order).
+    pub fn new<M: Borrow<Mesh> + Sync>(
+        meshes: &[M],
+        params: VarifoldParams,
+    ) -> Result<Self, Error> {
+        params.validate()?;
+        let rows = meshes
+            .par_iter()
+            .map(|m| mesh_rows(m.borrow()))
+            .collect::<Result<Vec<_>, Error>>()?;
+        let centres: Vec<&[f64]> = rows.iter().map(|(c, _)| c.as_slice()).collect();
+        let origin = mean_centre(&centres);
+        let surfaces = rows
+            .par_iter()
+            .map(|(c, n)| TargetData::at(c, n, params, origin))
+            .collect();
+        Ok(VarifoldSurfaces { params, surfaces })
+    }
+
+    /// The number of meshes.
+    pub fn len(&self) -> usize {
+        self.surfaces.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.surfaces.is_empty()
+    }
+
+    /// `⟨S_a, S_b⟩` (unit⁴ for dimensionless ζ), `S_a` the source of the pair loop; the pair
+    /// loop runs its leaves in parallel and is bit-identical for any number of threads.
+    ///
+    /// # Panics
+    /// If `a` or `b` is not below [`VarifoldSurfaces::len`].
+    pub fn inner_product(&self, a: usize, b: usize) -> f64 {
+        op::cross(&self.params, &self.surfaces[a], &self.surfaces[b])
+    }
 }
 
 /// The face pairs one evaluation of `D(S, T)` visits (`⟨S,S⟩` and `⟨S,T⟩`; `⟨T,T⟩` is cached

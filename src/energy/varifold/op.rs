@@ -9,7 +9,8 @@
 //! in [`symmetric`], both built from the pieces in `pairs`. On `f64`/`f32` tapes with AVX2 and
 //! FMA the vectors hold 4 (`f64`) or 8 (`f32`) faces and `exp` is a polynomial; otherwise (dual
 //! numbers, other CPUs) one face in the tape's scalar. Tasks are fixed by the data and their
-//! results are added in a fixed order: bit-identical for any number of threads.
+//! results are added in a fixed order: bit-identical for any number of threads. A pass without
+//! gradient (`want_grad` false, [`cross`]) sums only the kernel values of the other sets.
 
 use std::any::TypeId;
 use std::ops::Range;
@@ -51,13 +52,15 @@ impl<'a, E> Term<'a, E> {
 }
 
 /// A pass over the source leaves: the source set, the weights `(w_v, w_g)` of its self term
-/// (summed by [`symmetric`]), the other sets and the squared cut-off distance of the truncation
-/// (∞: exact).
+/// (summed by [`symmetric`]), the other sets, the squared cut-off distance of the truncation
+/// (∞: exact) and whether the other sets' gradient rows are formed (else only their values,
+/// the first entry of each row, and the pair loop skips the gradient sums).
 struct Job<'a, E> {
     source: Set<'a, E>,
     self_weights: Option<(f64, f64)>,
     terms: &'a [Term<'a, E>],
     cutoff2: f64,
+    grad: bool,
 }
 
 /// The runs of `term`'s set that source leaf `leaf` may meet (whole leaves), and the bound on
@@ -82,11 +85,12 @@ fn collect_runs<E, K: Spatial>(
 
 /// The pair loop's body: two first faces of the source against one vector of target faces at
 /// `g` (`B::LANES` divides [`LEAF`], so runs of whole leaves hold whole vectors). Over the
-/// target faces `g` of the pairs with a first face: `Σ k a_g ζ`, `Σ (k'/k) k a_g ζ d`,
-/// `Σ k a_g ζ' n_g` and `Σ k a_g (ζ − u ζ')` (see `kernels`).
+/// target faces `g` of the pairs with a first face: `Σ k a_g ζ` and, when `GRAD`,
+/// `Σ (k'/k) k a_g ζ d`, `Σ k a_g ζ' n_g` and `Σ k a_g (ζ − u ζ')` (see `kernels`; without
+/// `GRAD` the compiler drops the derivative terms of the kernels).
 /// (No closures: they would not inherit the caller's target features.)
 #[inline(always)]
-fn pair_sums<B: Pack, K: Spatial, Z: Orientation>(
+fn pair_sums<B: Pack, K: Spatial, Z: Orientation, const GRAD: bool>(
     k: K,
     z: Z,
     f: &First<B>,
@@ -98,6 +102,9 @@ fn pair_sums<B: Pack, K: Spatial, Z: Orientation>(
     let ka = p.k * p.area;
     let kaz = ka * p.zeta;
     s.value = s.value + kaz;
+    if !GRAD {
+        return s;
+    }
     let w = p.ratio * kaz;
     let kad = ka * p.dzeta;
     for i in 0..3 {
@@ -109,10 +116,10 @@ fn pair_sums<B: Pack, K: Spatial, Z: Orientation>(
 }
 
 /// Rows of the source faces of `leaf` against the other sets (`rows` holds `ROW` values per
-/// slot of the leaf). The leaf's faces go two at a time, each pair of them against the target
-/// leaves near the box of their centres.
+/// slot of the leaf; only the values unless `GRAD`). The leaf's faces go two at a time, each
+/// pair of them against the target leaves near the box of their centres.
 #[inline(always)]
-fn leaf_rows<B: Pack, K: Spatial, Z: Orientation>(
+fn leaf_rows<B: Pack, K: Spatial, Z: Orientation, const GRAD: bool>(
     k: K,
     z: Z,
     job: &Job<'_, B::Elem>,
@@ -147,7 +154,7 @@ fn leaf_rows<B: Pack, K: Spatial, Z: Orientation>(
                 let mut lanes = Sums::<Two<B>>::zero();
                 for run in &face_runs {
                     for g in run.clone().step_by(B::LANES) {
-                        lanes = pair_sums(k, z, &first, set.faces, g, lanes);
+                        lanes = pair_sums::<B, K, Z, GRAD>(k, z, &first, set.faces, g, lanes);
                     }
                 }
                 let (s0, s1) = sums.split_at_mut(i + 1);
@@ -164,9 +171,12 @@ fn leaf_rows<B: Pack, K: Spatial, Z: Orientation>(
         {
             let f = slots.start + i;
             let area = B::to_sum(src.area[f]);
+            row[0] += wv * area * s.value;
+            if !GRAD {
+                continue;
+            }
             // ∂a_f/∂N_f = s N_f = s a_f n_f
             let slope = s.da * B::to_sum(src.slope[f]) * area;
-            row[0] += wv * area * s.value;
             for j in 0..3 {
                 row[1 + j] += wg * area * two_over_sigma * s.dc[j];
                 row[4 + j] += wg * (s.dn[j] + slope * B::to_sum(src.n[j][f]));
@@ -181,14 +191,14 @@ fn leaf_rows<B: Pack, K: Spatial, Z: Orientation>(
 /// The CPU must support AVX2 and FMA.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn leaf_rows_avx2<B: Pack<Sum = f64>, K: Spatial, Z: Orientation>(
+unsafe fn leaf_rows_avx2<B: Pack<Sum = f64>, K: Spatial, Z: Orientation, const GRAD: bool>(
     k: K,
     z: Z,
     job: &Job<'_, B::Elem>,
     leaf: usize,
     rows: &mut [f64],
 ) {
-    leaf_rows::<B, K, Z>(k, z, job, leaf, rows)
+    leaf_rows::<B, K, Z, GRAD>(k, z, job, leaf, rows)
 }
 
 /// [`symmetric::task`] in lanes, compiled for AVX2 + FMA.
@@ -251,12 +261,19 @@ impl<T: Scalar> KernelPass for Pass<'_, T> {
 
     fn run<K: Spatial, Z: Orientation>(self, k: K, z: Z) -> Vec<T> {
         let job = &self.job;
-        all_rows::<T>(
-            job,
-            k.inv_sigma2(),
-            |job, l, rows| leaf_rows::<T, K, Z>(k, z, job, l, rows),
-            |t| symmetric::task::<T, K, Z>(k, z, &job.source, job.cutoff2, t),
-        )
+        let task = |t| symmetric::task::<T, K, Z>(k, z, &job.source, job.cutoff2, t);
+        let inv_sigma2 = k.inv_sigma2();
+        if job.grad {
+            let leaf = |job: &Job<'_, T>, l, rows: &mut [T]| {
+                leaf_rows::<T, K, Z, true>(k, z, job, l, rows)
+            };
+            all_rows::<T>(job, inv_sigma2, leaf, task)
+        } else {
+            let leaf = |job: &Job<'_, T>, l, rows: &mut [T]| {
+                leaf_rows::<T, K, Z, false>(k, z, job, l, rows)
+            };
+            all_rows::<T>(job, inv_sigma2, leaf, task)
+        }
     }
 }
 
@@ -271,13 +288,20 @@ impl<P: Pack<Sum = f64>> KernelPass for LanePass<'_, P> {
 
     fn run<K: Spatial, Z: Orientation>(self, k: K, z: Z) -> Vec<f64> {
         let job = &self.job;
-        // SAFETY (both): lane passes are only built when `has_lanes()` holds.
-        all_rows::<P>(
-            job,
-            k.inv_sigma2(),
-            |job, l, rows| unsafe { leaf_rows_avx2::<P, K, Z>(k, z, job, l, rows) },
-            |t| unsafe { self_task_avx2::<P, K, Z>(k, z, &job.source, job.cutoff2, t) },
-        )
+        // SAFETY (all): lane passes are only built when `has_lanes()` holds.
+        let task = |t| unsafe { self_task_avx2::<P, K, Z>(k, z, &job.source, job.cutoff2, t) };
+        let inv_sigma2 = k.inv_sigma2();
+        if job.grad {
+            let leaf = |job: &Job<'_, P::Elem>, l, rows: &mut [f64]| unsafe {
+                leaf_rows_avx2::<P, K, Z, true>(k, z, job, l, rows)
+            };
+            all_rows::<P>(job, inv_sigma2, leaf, task)
+        } else {
+            let leaf = |job: &Job<'_, P::Elem>, l, rows: &mut [f64]| unsafe {
+                leaf_rows_avx2::<P, K, Z, false>(k, z, job, l, rows)
+            };
+            all_rows::<P>(job, inv_sigma2, leaf, task)
+        }
     }
 }
 
@@ -343,13 +367,13 @@ pub(super) fn evaluate<T: Scalar>(terms: Terms<'_, T>) -> (T, Option<Vec<T>>) {
             Precision::F64 => {
                 let src = prepare(centres, normals, &frame, |x: T| x.re());
                 let t = target.map(|(t, w)| (t.f64.set(), w));
-                let rows = lane_pass::<F64x4>(params, &src, self_weights, t, cut);
+                let rows = lane_pass::<F64x4>(params, &src, self_weights, t, cut, want_grad);
                 (rows, src.clusters.order)
             }
             Precision::F32 => {
                 let src = prepare(centres, normals, &frame, |x: T| x.re() as f32);
                 let t = target.map(|(t, w)| (t.f32.set(), w));
-                let rows = lane_pass::<F32x8>(params, &src, self_weights, t, cut);
+                let rows = lane_pass::<F32x8>(params, &src, self_weights, t, cut, want_grad);
                 (rows, src.clusters.order)
             }
         };
@@ -368,6 +392,7 @@ pub(super) fn evaluate<T: Scalar>(terms: Terms<'_, T>) -> (T, Option<Vec<T>>) {
             self_weights,
             terms: &terms,
             cutoff2: cut,
+            grad: want_grad,
         };
         let rows = dispatch(params, Pass { job });
         let order = src.clusters.order.clone();
@@ -390,7 +415,54 @@ pub(super) fn evaluate<T: Scalar>(terms: Terms<'_, T>) -> (T, Option<Vec<T>>) {
     (value, grad)
 }
 
-/// The lane pass of a prepared source in `E` against itself and optionally a target set.
+/// `⟨S, T⟩ = Σ_f Σ_g K(f, g)` of two prepared face sets in one frame (the same origin and
+/// `params`), no gradient: the pass of [`evaluate`] with `source` as the source set, already
+/// laid out, and `target` the one other set. On the lanes of `params.precision` when the CPU
+/// has them, else in `f64`.
+pub(super) fn cross(params: &VarifoldParams, source: &TargetData, target: &TargetData) -> f64 {
+    let cut = cutoff2(params);
+    let weights = (1.0, 0.0);
+    #[cfg(target_arch = "x86_64")]
+    let rows = if has_lanes() {
+        match params.precision {
+            Precision::F64 => {
+                let t = Some((target.f64.set(), weights));
+                lane_pass::<F64x4>(params, &source.f64, None, t, cut, false)
+            }
+            Precision::F32 => {
+                let t = Some((target.f32.set(), weights));
+                lane_pass::<F32x8>(params, &source.f32, None, t, cut, false)
+            }
+        }
+    } else {
+        scalar_pass(params, &source.f64, target, weights, cut)
+    };
+    #[cfg(not(target_arch = "x86_64"))]
+    let rows = scalar_pass(params, &source.f64, target, weights, cut);
+    rows.chunks_exact(ROW).fold(0.0, |acc, r| acc + r[0])
+}
+
+/// The face-by-face pass in `f64` of a prepared source against `target` with its weights.
+fn scalar_pass(
+    params: &VarifoldParams,
+    source: &Prepared<f64>,
+    target: &TargetData,
+    weights: (f64, f64),
+    cutoff2: f64,
+) -> Vec<f64> {
+    let terms = [Term::new(target.f64.set(), weights)];
+    let job = Job {
+        source: source.set(),
+        self_weights: None,
+        terms: &terms,
+        cutoff2,
+        grad: false,
+    };
+    dispatch(params, Pass { job })
+}
+
+/// The lane pass of a prepared source in `E` against itself and optionally a target set (its
+/// gradient rows only when `grad`).
 #[cfg(target_arch = "x86_64")]
 fn lane_pass<P: Pack<Sum = f64>>(
     params: &VarifoldParams,
@@ -398,6 +470,7 @@ fn lane_pass<P: Pack<Sum = f64>>(
     self_weights: Option<(f64, f64)>,
     target: Option<Weighted<'_, P::Elem>>,
     cutoff2: f64,
+    grad: bool,
 ) -> Vec<f64> {
     let terms: Vec<_> = target
         .into_iter()
@@ -408,6 +481,7 @@ fn lane_pass<P: Pack<Sum = f64>>(
         self_weights,
         terms: &terms,
         cutoff2,
+        grad,
     };
     dispatch(params, LanePass::<P> { job })
 }
@@ -473,6 +547,7 @@ pub(super) fn work(
         self_weights: self_weight.map(|w| (w, 0.0)),
         terms: &terms,
         cutoff2: cutoff2(params),
+        grad: false,
     };
     dispatch(params, Count(&job))
 }
