@@ -8,7 +8,7 @@ use elastica::energy::h2::{H2Coefficients, H2Metric};
 use elastica::mesh::generators::{Axis, bend, icosphere};
 use elastica::problem::geodesic::{GeodesicConfig, Parameterization, registered_geodesic};
 use elastica::problem::precondition::PathPreconditioner;
-use elastica::problem::solve::{SolveContext, SolverConfig};
+use elastica::problem::solve::{SolveContext, SolverConfig, StageReport};
 use solvers::Preconditioner;
 
 /// The default coefficients of `elastica geodesic`.
@@ -165,13 +165,7 @@ fn preconditioned_geodesic_converges_on_a_fine_mesh() {
     let sphere = icosphere(3, 1.0);
     let start = sphere.positions_flat();
     let end = bend(&sphere, Axis::X, 1.2).positions_flat();
-    let metric = H2Metric::new(
-        &sphere.faces,
-        sphere.n_vertices(),
-        DEFAULTS,
-        Discretization::Standard,
-    )
-    .unwrap();
+    let metric = default_metric(&sphere);
     let solve = |precondition: bool, name: &str| {
         let config = GeodesicConfig {
             frames: vec![5],
@@ -207,24 +201,8 @@ fn preconditioned_geodesic_converges_on_a_fine_mesh() {
         newton.iterations
     );
     assert!((newton.objective - with.objective).abs() <= 1e-9 * with.objective);
-    println!(
-        "preconditioned: {} iterations ({}), E = {}; plain: {} iterations ({}), E = {}",
-        with.iterations,
-        with.stop_reason,
-        with.objective,
-        without.iterations,
-        without.stop_reason,
-        without.objective
-    );
-    assert_eq!(with.stop_reason, "gradient_tolerance");
     assert!(with.iterations < 100, "{} iterations", with.iterations);
-    assert!(with.objective <= without.objective * (1.0 + 1e-9));
-    assert!(
-        without.iterations > 2 * with.iterations,
-        "plain L-BFGS took {} iterations, preconditioned {}",
-        without.iterations,
-        with.iterations
-    );
+    assert_preconditioning_pays(&with, &without);
 }
 
 /// The multiscale stages of a match (one free frame) converge with the preconditioner (with
@@ -358,13 +336,7 @@ fn preconditioned_mean_converges_on_a_fine_mesh() {
         .iter()
         .map(|&(axis, angle)| bend(&sphere, axis, angle).positions_flat())
         .collect();
-    let metric = H2Metric::new(
-        &sphere.faces,
-        sphere.n_vertices(),
-        DEFAULTS,
-        Discretization::Standard,
-    )
-    .unwrap();
+    let metric = default_metric(&sphere);
     let faces = FaceIndex::new(&sphere.faces, sphere.n_vertices()).unwrap();
     let solve = |precondition: bool| {
         let config = MeanConfig {
@@ -392,6 +364,12 @@ fn preconditioned_mean_converges_on_a_fine_mesh() {
         .remove(0)
     };
     let (with, without) = (solve(true), solve(false));
+    assert_preconditioning_pays(&with, &without);
+}
+
+/// The preconditioned stage reached its gradient tolerance, in fewer than half the plain stage's
+/// iterations, at an objective no worse.
+fn assert_preconditioning_pays(with: &StageReport, without: &StageReport) {
     println!(
         "preconditioned: {} iterations ({}), E = {}; plain: {} iterations ({}), E = {}",
         with.iterations,
@@ -409,4 +387,15 @@ fn preconditioned_mean_converges_on_a_fine_mesh() {
         without.iterations,
         with.iterations
     );
+}
+
+/// The metric of `elastica geodesic`'s defaults on `mesh`'s connectivity.
+fn default_metric(mesh: &elastica::mesh::Mesh) -> H2Metric {
+    H2Metric::new(
+        &mesh.faces,
+        mesh.n_vertices(),
+        DEFAULTS,
+        Discretization::Standard,
+    )
+    .unwrap()
 }
