@@ -586,6 +586,10 @@ where
         let (close, out): (Vec<usize>, Vec<usize>) = alive
             .iter()
             .partition(|&&c| objective(&states, c) <= (1.0 + SELECTION_MARGIN) * best);
+        if close.is_empty() {
+            // no finite objective to compare: the race stops with every candidate still in it
+            break;
+        }
         for c in out {
             let state = states[c]
                 .take()
