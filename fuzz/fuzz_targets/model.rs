@@ -2,7 +2,8 @@
 //! `template.ply`, `basis.npy` and `codes.npy` in that order, each but the last preceded by
 //! its length (u32 little-endian, clamped to what is left); the last takes the rest. A file
 //! whose length prefix is cut off is not written (a missing file). The integration test
-//! `tests/it/fuzz_regressions.rs` splits its `model` inputs the same way.
+//! `tests/it/fuzz_regressions.rs` splits its `model` inputs with the same function
+//! (`fuzz/model_input.rs`).
 #![no_main]
 
 use std::path::PathBuf;
@@ -12,24 +13,7 @@ use elastica::model::Model;
 use elastica::model::io::{BASIS_NPY, CODES_NPY, MODEL_JSON, TEMPLATE_PLY};
 use libfuzzer_sys::fuzz_target;
 
-/// The four parts of `data`, `None` for a file that is not written.
-fn split(mut data: &[u8]) -> [Option<&[u8]>; 4] {
-    let mut parts = [None; 4];
-    for (k, part) in parts.iter_mut().enumerate() {
-        if k == 3 {
-            *part = Some(data);
-            break;
-        }
-        let Some((prefix, rest)) = data.split_first_chunk::<4>() else {
-            break;
-        };
-        let len = (u32::from_le_bytes(*prefix) as usize).min(rest.len());
-        let (file, rest) = rest.split_at(len);
-        *part = Some(file);
-        data = rest;
-    }
-    parts
-}
+include!("../model_input.rs");
 
 fn folder() -> &'static PathBuf {
     static DIR: OnceLock<PathBuf> = OnceLock::new();
@@ -51,7 +35,7 @@ fuzz_target!(|data: &[u8]| {
     let dir = folder();
     for (name, part) in [MODEL_JSON, TEMPLATE_PLY, BASIS_NPY, CODES_NPY]
         .into_iter()
-        .zip(split(data))
+        .zip(split_model_input(data))
     {
         let path = dir.join(name);
         match part {

@@ -96,27 +96,7 @@ fn manifest_inputs() {
     });
 }
 
-/// The four files of a `model` input, as the `model` fuzz target splits it: `model.json`,
-/// `template.ply`, `basis.npy`, `codes.npy`, each but the last preceded by its length (u32
-/// little-endian, clamped to what is left), the last taking the rest; `None` for a file whose
-/// length prefix is cut off (not written).
-fn split_model_input(mut data: &[u8]) -> [Option<&[u8]>; 4] {
-    let mut parts = [None; 4];
-    for (k, part) in parts.iter_mut().enumerate() {
-        if k == 3 {
-            *part = Some(data);
-            break;
-        }
-        let Some((prefix, rest)) = data.split_first_chunk::<4>() else {
-            break;
-        };
-        let len = (u32::from_le_bytes(*prefix) as usize).min(rest.len());
-        let (file, rest) = rest.split_at(len);
-        *part = Some(file);
-        data = rest;
-    }
-    parts
-}
+include!("../../fuzz/model_input.rs");
 
 #[test]
 fn model_inputs() {
