@@ -217,27 +217,26 @@ impl LatentPreconditioner {
                 lambda: problem.lambda,
             };
             // Column j by a forward difference of the gradient, (∇f(α + h e_j) − ∇f(α)) / h with
-            // h = 10⁻⁵ (1 + |α|∞), then symmetrised: the fidelity's gradient runs the vectorised
-            // varifold kernel, an exact Hessian-vector product its scalar dual-number version,
-            // several times slower per direction. The O(h) truncation and O(ε/h) rounding
+            // the step h = 10⁻⁵ (1 + |α|∞), then symmetrised: the fidelity's gradient runs the
+            // vectorised varifold kernel, an exact Hessian-vector product its scalar dual-number
+            // version, several times slower per direction. The O(h) truncation and O(ε/h) rounding
             // errors are far below what a preconditioner needs: it only steers the solver, the
             // objective and its gradient stay exact.
             let alpha = &codes[*frame];
-            let h = 1e-5 * (1.0 + alpha.iter().fold(0.0f64, |a, v| a.max(v.abs())));
+            let step = 1e-5 * (1.0 + alpha.iter().fold(0.0f64, |a, v| a.max(v.abs())));
             let mut at = vec![0.0; m];
             autodiff::gradient(&fidelity, &mut tape, alpha, &mut at);
             let mut point = alpha.clone();
             let mut moved = vec![0.0; m];
-            let mut h_matrix = DMatrix::<f64>::zeros(m, m);
+            let mut h = DMatrix::<f64>::zeros(m, m);
             for j in 0..m {
-                point[j] = alpha[j] + h;
+                point[j] = alpha[j] + step;
                 autodiff::gradient(&fidelity, &mut tape, &point, &mut moved);
                 point[j] = alpha[j];
                 for (i, (a, b)) in moved.iter().zip(&at).enumerate() {
-                    h_matrix[(i, j)] = (a - b) / h;
+                    h[(i, j)] = (a - b) / step;
                 }
             }
-            let h = h_matrix;
             let h = (&h + h.transpose()) * 0.5;
             let eig = SymmetricEigen::new(h);
             let clamped = eig.eigenvalues.map(|l| l.max(0.0));
