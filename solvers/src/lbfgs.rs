@@ -7,8 +7,14 @@
 //! First trial step: `1/‖∇f₀‖₂` in the first iteration, else 1 — also after a memory reset, where
 //! the direction is −∇f (both as L-BFGS-B).
 //! With a preconditioner `P ≈ ∇²f` offered by the objective ([`Objective::precondition`]),
-//! `H⁰ = P⁻¹` (N&W §7.2: any symmetric positive definite initial matrix), and the first
-//! direction `−P⁻¹∇f` is tried at full length.
+//! `H⁰ = θ·P⁻¹` (N&W §7.2: any symmetric positive definite initial matrix), and the first
+//! direction `−P⁻¹∇f` is tried at full length. The scale θ (1 at the start) corrects a model
+//! whose curvature is off by a constant factor: after each step, θ is multiplied by the ratio of
+//! the curvature `H_k` assumed along the step to the curvature measured,
+//! `(sᵀH_k⁻¹s)/(sᵀy) = α²(−∇f_kᵀd_k)/(sᵀy)` (the ratio is known without another solve since
+//! `H_k⁻¹d_k = −∇f_k`), bounded to `[1/8, 8]` per step. Where the stored pairs do not span the
+//! step this is the unpreconditioned scaling `sᵀy/yᵀy` of the model `P`; where they do, the
+//! ratio is 1 and θ stays.
 
 use std::collections::VecDeque;
 
@@ -75,6 +81,10 @@ struct TwoLoop {
     alpha: Vec<f64>,
     /// `P⁻¹q` of a preconditioned direction.
     work: Vec<f64>,
+    /// The scale θ of `H⁰ = θ·P⁻¹`.
+    theta: f64,
+    /// The last direction was preconditioned.
+    preconditioned: bool,
 }
 
 impl TwoLoop {
@@ -85,6 +95,8 @@ impl TwoLoop {
             pairs: VecDeque::with_capacity(memory),
             alpha: Vec::with_capacity(memory),
             work: Vec::new(),
+            theta: 1.0,
+            preconditioned: false,
         }
     }
 }
@@ -92,9 +104,11 @@ impl TwoLoop {
 impl DirectionRule for TwoLoop {
     fn direction(&mut self, g: &[f64], d: &mut [f64], precondition: &mut Precondition<'_>) -> f64 {
         let Some(newest) = self.pairs.back() else {
-            if precondition(g, d) {
-                // d = −P⁻¹g: a Newton-like step of the model P, tried at full length
-                d.iter_mut().for_each(|di| *di = -*di);
+            self.preconditioned = precondition(g, d);
+            if self.preconditioned {
+                // d = −θ·P⁻¹g: a Newton-like step of the scaled model, tried at full length
+                let theta = self.theta;
+                d.iter_mut().for_each(|di| *di *= -theta);
                 return 1.0;
             }
             for (di, gi) in d.iter_mut().zip(g) {
@@ -113,8 +127,11 @@ impl DirectionRule for TwoLoop {
         }
         // r ← H⁰q: P⁻¹q with a preconditioner, else γq.
         self.work.resize(d.len(), 0.0);
-        if precondition(d, &mut self.work) {
-            d.copy_from_slice(&self.work);
+        self.preconditioned = precondition(d, &mut self.work);
+        if self.preconditioned {
+            for (di, wi) in d.iter_mut().zip(&self.work) {
+                *di = self.theta * wi;
+            }
         } else {
             for di in d.iter_mut() {
                 *di *= gamma;
@@ -138,6 +155,10 @@ impl DirectionRule for TwoLoop {
         if !sy.is_finite() || sy <= f64::EPSILON * -gs {
             return;
         }
+        if self.preconditioned {
+            // sᵀH_k⁻¹s = α²(−∇f_kᵀd_k) = −α·gs
+            self.theta *= (-step.alpha * gs / sy).clamp(0.125, 8.0);
+        }
         let mut pair = if self.pairs.len() == self.memory {
             self.pairs.pop_front().expect("memory >= 1")
         } else {
@@ -154,8 +175,9 @@ impl DirectionRule for TwoLoop {
     }
 
     fn reset(&mut self) -> bool {
-        let had = !self.pairs.is_empty();
+        let had = !self.pairs.is_empty() || self.theta != 1.0;
         self.pairs.clear();
+        self.theta = 1.0;
         had
     }
 }

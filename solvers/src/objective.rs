@@ -22,7 +22,7 @@ pub trait Objective {
 
     /// Preconditioner `z = P(x)⁻¹ r` with `P(x)` symmetric positive definite, `P ≈ ∇²f(x)` at
     /// the current iterate `x`; returns false when the objective has none. L-BFGS takes
-    /// `H⁰ = P⁻¹` in its two-loop recursion when it is offered.
+    /// `H⁰ = θ·P⁻¹` in its two-loop recursion when it is offered (θ learned from the steps).
     fn precondition(&mut self, x: &[f64], r: &[f64], z: &mut [f64]) -> bool {
         let _ = (x, r, z);
         false

@@ -221,6 +221,10 @@ impl<E: PathEnergy> Function for RegisteredGeodesic<'_, E> {
 pub struct GeodesicConfig {
     /// Frame counts of the time-refinement schedule, increasing (each ≥ 3).
     pub frames: Vec<usize>,
+    /// Relative-decrease tolerance (`solver.ftol`) of the stages before the last, when larger:
+    /// their minimiser only starts the next stage, whose time-refined start is itself a few
+    /// per cent above that stage's minimum, so resolving it to rounding level is wasted work.
+    pub coarse_ftol: f64,
     pub solver: SolverConfig,
 }
 
@@ -228,6 +232,7 @@ impl Default for GeodesicConfig {
     fn default() -> Self {
         GeodesicConfig {
             frames: vec![3, 5, 10],
+            coarse_ftol: 1e-9,
             // With the metric preconditioner the gradient test is reachable: stop on it, not on
             // a small relative decrease (the interior gradient is the optimality measure).
             solver: SolverConfig {
@@ -252,7 +257,22 @@ impl GeodesicConfig {
                 ),
             });
         }
+        if !(self.coarse_ftol >= 0.0 && self.coarse_ftol < 1.0) {
+            return Err(Error::BadParameter {
+                name: "geodesic.coarse_ftol".into(),
+                message: format!("{}: need a tolerance in [0, 1)", self.coarse_ftol),
+            });
+        }
         self.solver.validate()
+    }
+
+    /// The solver settings of stage `stage` (0-based) of the schedule.
+    fn stage_solver(&self, stage: usize) -> SolverConfig {
+        let mut solver = self.solver.clone();
+        if stage + 1 < self.frames.len() {
+            solver.ftol = solver.ftol.max(self.coarse_ftol);
+        }
+        solver
     }
 }
 
@@ -279,7 +299,7 @@ pub fn registered_geodesic<E: PathEnergy>(
     ctx.plan_stages(config.frames.len());
     let mut reports = Vec::new();
     let mut previous: Option<(RegisteredGeodesic<'_, E>, Vec<f64>)> = None;
-    for &n_frames in &config.frames {
+    for (stage, &n_frames) in config.frames.iter().enumerate() {
         let problem = RegisteredGeodesic::new(energy, start, end, n_frames, param.clone())?;
         let x0 = match &previous {
             Some((coarse, x)) => problem.refine_from(coarse, x),
@@ -297,7 +317,8 @@ pub fn registered_geodesic<E: PathEnergy>(
                 aids.preconditioner = Some(Box::new(p));
             }
         }
-        let (x, mut report) = run_stage_with(&label, &problem, aids, &x0, &config.solver, ctx)?;
+        let solver = config.stage_solver(stage);
+        let (x, mut report) = run_stage_with(&label, &problem, aids, &x0, &solver, ctx)?;
         report.terms.energy = Some(report.objective);
         reports.push(report);
         previous = Some((problem, x));

@@ -40,7 +40,7 @@ use crate::problem::path::{PathEnergy, assemble_frames, h2_terms, resample};
 use crate::problem::prealign::{
     Prealign, PrealignOptions, Prealignment, prealign_candidates, principal_extents,
 };
-use crate::problem::precondition::PathPreconditioner;
+use crate::problem::precondition::{PathPreconditioner, translation_curvature};
 use crate::problem::solve::{
     Fidelity, SolveContext, SolverConfig, StageReport, StageTerms, run_preconditioned_stage,
 };
@@ -242,28 +242,6 @@ impl<E: PathEnergy> Matching<'_, E> {
     }
 }
 
-/// `Σ_axes vᵀ∇²f v` of the matching objective at `x` along the three unit translations `v` of
-/// its last frame (Hessian-vector products on the tape).
-fn end_translation_curvature<E: PathEnergy>(problem: &Matching<'_, E>, x: &[f64]) -> f64 {
-    let mut objective = crate::objective::TapeObjective::new(problem);
-    let n3 = 3 * problem.energy.n_vertices();
-    let last = x.len() - n3;
-    let (mut v, mut hv) = (vec![0.0; x.len()], vec![0.0; x.len()]);
-    (0..3)
-        .map(|axis| {
-            v.iter_mut().enumerate().for_each(|(i, vi)| {
-                *vi = if i >= last && (i - last) % 3 == axis {
-                    1.0
-                } else {
-                    0.0
-                };
-            });
-            solvers::Objective::hvp(&mut objective, x, &v, &mut hv);
-            v.iter().zip(&hv).map(|(a, b)| a * b).sum::<f64>()
-        })
-        .sum()
-}
-
 impl<E: PathEnergy> Function for Matching<'_, E> {
     fn dim(&self) -> usize {
         3 * self.energy.n_vertices() * self.free_frames()
@@ -433,8 +411,9 @@ impl<E: PathEnergy, B: Fn(&Mesh) -> Result<E, Error>> Stages<'_, B> {
             Some(metric) if config.solver.precondition => {
                 let free = n_frames - skip;
                 let p = PathPreconditioner::new(metric, n_frames, (skip..n_frames).collect())?;
-                let end = &x0[x0.len() - 3 * mesh.n_vertices()..];
-                let p = p.with_end_curvature(end_translation_curvature(&problem, &x0), end)?;
+                let last = x0.len() - 3 * mesh.n_vertices();
+                let curvature = translation_curvature(&problem, &x0, last..x0.len());
+                let p = p.with_end_curvature(free - 1, curvature, &x0[last..])?;
                 let p = if free > 1 { p.coupled(n_frames)? } else { p };
                 Some(Box::new(p) as Box<dyn solvers::Preconditioner>)
             }

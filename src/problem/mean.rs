@@ -5,8 +5,9 @@
 //! connectivity) enter through varifold end terms `λ·D(q_i^{N−1}, f_i)`,
 //! the mean living in the template's connectivity.
 //!
-//! Registered samples in vertex space under the H2 metric are preconditioned by the assembled
-//! metric model of the whole star of paths ([`PathPreconditioner::star`]).
+//! In vertex space under the H2 metric the solve is preconditioned by the assembled metric
+//! model of the whole star of paths ([`PathPreconditioner::star`]); an unregistered sample's
+//! end frame is free and carries its fidelity's curvature along translations.
 
 use serde::{Deserialize, Serialize};
 
@@ -23,7 +24,7 @@ use crate::mesh::path::mesh_of;
 use crate::mesh::{Frames, Mesh};
 use crate::problem::matching::FidelityStage;
 use crate::problem::path::{PathEnergy, h2_terms};
-use crate::problem::precondition::PathPreconditioner;
+use crate::problem::precondition::{PathPreconditioner, translation_curvature};
 use crate::problem::solve::{
     Fidelity, SolveContext, SolverConfig, StageAids, StageReport, run_stage_with,
 };
@@ -258,12 +259,22 @@ pub fn karcher_mean<E: PathEnergy, M: FrameMap>(
             None => "mean".to_string(),
         };
         let mut aids = StageAids::default();
-        if let (true, Some(metric), Samples::Registered(_)) = (
+        if let (true, Some(metric)) = (
             config.solver.precondition && map.is_vertex_space(),
             energy.h2_metric(),
-            samples,
         ) {
-            let p = PathPreconditioner::star(metric, config.frames, n_paths)?;
+            let free_ends = problem.fidelity.is_some();
+            let mut p = PathPreconditioner::star(metric, config.frames, n_paths, free_ends)?;
+            if free_ends {
+                // each path's last frame carries its sample's fidelity term
+                let per_path = problem.free_per_path();
+                for i in 0..n_paths {
+                    let end = (i + 1) * per_path;
+                    let frame = end * d..(end + 1) * d;
+                    let curvature = translation_curvature(&problem, &x, frame.clone());
+                    p = p.with_end_curvature(end, curvature, &x[frame])?;
+                }
+            }
             aids.preconditioner = Some(Box::new(p));
         }
         let (xs, mut report) = run_stage_with(&label, &problem, aids, &x, &config.solver, ctx)?;

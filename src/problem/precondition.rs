@@ -13,24 +13,27 @@
 //! is symmetric positive definite, equal to the inverse of `2τ (T ⊗ G)` when all `G_a` are
 //! equal, and costs one sparse Cholesky solve per free frame.
 //!
-//! A fidelity term on the last free frame ([`PathPreconditioner::with_end_curvature`]) breaks
+//! A fidelity term on a free end frame ([`PathPreconditioner::with_end_curvature`]) breaks
 //! that product structure when there are several free frames: the end frame is then much
 //! stiffer than the time matrix says. [`PathPreconditioner::coupled`] instead factorises the
 //! assembled model once for the whole path,
 //!
 //! ```text
-//! P = 2τ · ( Σ_s (D_s ⊗ I)ᵀ G_s (D_s ⊗ I)  +  e_m e_mᵀ ⊗ (G'_m − G_m) ),
+//! P = 2τ · ( Σ_s (D_s ⊗ I)ᵀ G_s (D_s ⊗ I)  +  Σ_e e_e e_eᵀ ⊗ (G'_e − G_e) ),
 //! ```
 //!
-//! with `G_s` the mean metric of step `s`'s free frames, `G'_m` the last frame's metric with the
-//! fidelity's curvature: symmetric positive definite (a sum of semi-definite steps, definite
+//! with `G_s` the mean metric of step `s`'s free frames, `G'_e` the metric of a frame `e` that
+//! carries a fidelity term, with that term's curvature: symmetric positive definite (a sum of semi-definite steps, definite
 //! once a frame is fixed or `a0 > 0`), block-tridiagonal, equal to the product form above when
 //! all `G_a` are equal and there is no fidelity term. `G` behaves like a bilaplacian
 //! (condition number ∝ h⁻⁴ in the edge length h), which is what slows first-order solvers on
 //! fine meshes; `P⁻¹` removes that. The factorisations are formed at the first use and again
 //! whenever a frame has moved by more than [`REFRESH`] times the shape's size since they were.
 
+use std::ops::Range;
 use std::sync::Arc;
+
+use autodiff::Function;
 
 use nalgebra::{DMatrix, SymmetricEigen};
 use rayon::prelude::*;
@@ -39,6 +42,7 @@ use solvers::sparse::{CholeskyFactor, SymmetricPattern};
 
 use crate::energy::h2::{H2Metric, MetricPattern};
 use crate::error::Error;
+use crate::objective::TapeObjective;
 
 /// Refactorise when a coordinate has moved by more than this fraction of the shape's size
 /// (its bounding-box diagonal) since the factorisations were formed.
@@ -48,9 +52,9 @@ pub const REFRESH: f64 = 0.05;
 /// (increasing), concatenated.
 pub struct PathPreconditioner {
     metric: H2Metric,
-    /// The metric of the last free frame when it differs (see
+    /// The free positions whose metric differs, with that metric (see
     /// [`PathPreconditioner::with_end_curvature`]).
-    end: Option<H2Metric>,
+    ends: Vec<(usize, H2Metric)>,
     pattern: Arc<MetricPattern>,
     free: Vec<usize>,
     /// `S = T^{−1/2}`, `m × m` row-major (`m` free frames).
@@ -81,7 +85,7 @@ impl PathPreconditioner {
         }
         Ok(PathPreconditioner {
             metric: metric.clone(),
-            end: None,
+            ends: Vec::new(),
             pattern: metric.matrix_pattern()?,
             mix: inverse_sqrt(&time_matrix(n_frames, &free)),
             scale: 0.5 / metric.tau(n_frames).max(1.0),
@@ -108,33 +112,42 @@ impl PathPreconditioner {
     }
 
     /// The assembled model (module head) of a Karcher mean's star of `n_paths` paths of
-    /// `n_frames` frames each: every path runs from the shared mean `μ` through `n_frames − 2`
-    /// free frames to its fixed sample. The variables are `μ`, then each path's free frames in
-    /// order (`1 + n_paths·(n_frames − 2)` frames); `P` is the sum of all the paths' step
-    /// models, so `μ`'s block gathers one step of every path.
-    pub fn star(metric: &H2Metric, n_frames: usize, n_paths: usize) -> Result<Self, Error> {
+    /// `n_frames` frames each: every path runs from the shared mean `μ` through its interior
+    /// frames to its sample, a fixed frame, or with `free_ends` a free frame (an unregistered
+    /// sample, seen through a fidelity term: see [`PathPreconditioner::with_end_curvature`]).
+    /// The variables are `μ`, then each path's free frames in order (`1 + n_paths·f` frames,
+    /// `f = n_frames − 2`, or `n_frames − 1` with free ends); `P` is the sum of all the paths'
+    /// step models, so `μ`'s block gathers one step of every path.
+    pub fn star(
+        metric: &H2Metric,
+        n_frames: usize,
+        n_paths: usize,
+        free_ends: bool,
+    ) -> Result<Self, Error> {
         if n_frames < 2 || n_paths == 0 {
             return Err(Error::BadParameter {
                 name: "preconditioner frames".into(),
                 message: format!("{n_paths} paths of {n_frames} frames do not make a mean"),
             });
         }
-        let inner = n_frames - 2;
-        let m = 1 + n_paths * inner;
+        let per_path = n_frames - 2 + usize::from(free_ends);
+        let m = 1 + n_paths * per_path;
         let mut steps = Vec::with_capacity(n_paths * (n_frames - 1));
         for i in 0..n_paths {
-            // positions of the path's frames μ = q⁰, q¹ … q^{N−2}; the sample q^{N−1} is fixed
+            // positions of the path's free frames μ = q⁰, q¹ …; a fixed sample comes last
             let chain: Vec<usize> = std::iter::once(0)
-                .chain((0..inner).map(|j| 1 + i * inner + j))
+                .chain((0..per_path).map(|j| 1 + i * per_path + j))
                 .collect();
             steps.extend(chain.windows(2).map(|w| (Some(w[0]), Some(w[1]))));
-            steps.push((chain.last().copied(), None));
+            if !free_ends {
+                steps.push((chain.last().copied(), None));
+            }
         }
         let pattern = metric.matrix_pattern()?;
         Ok(PathPreconditioner {
             coupled: Some(Coupled::new(&pattern, m, steps)?),
             metric: metric.clone(),
-            end: None,
+            ends: Vec::new(),
             pattern,
             mix: Vec::new(),
             scale: 0.5 / metric.tau(n_frames).max(1.0),
@@ -147,13 +160,25 @@ impl PathPreconditioner {
         })
     }
 
-    /// Adds the curvature of a fidelity term on the last free frame (whose value at the shape
-    /// `q_end` is measured along the three unit translations of that frame: `curvature` is the
-    /// sum of `vᵀ∇²f v` over them). Translations are where the H2 metric is weakest (only its
-    /// a0 term sees them), and a fidelity term is strongest; the last frame's metric then takes
-    /// `a0' = a0 · max(1, curvature / (2τ Σ vᵀG v))`, so that `P` has the objective's curvature
-    /// along them. Without an a0 term (a0 = 0) nothing is added.
-    pub fn with_end_curvature(mut self, curvature: f64, q_end: &[f64]) -> Result<Self, Error> {
+    /// Adds the curvature of a fidelity term on the free frame at position `end` of the
+    /// variables (whose value at the shape `q_end` is measured along the three unit
+    /// translations of that frame: `curvature` is the sum of `vᵀ∇²f v` over them). Translations
+    /// are where the H2 metric is weakest (only its a0 term sees them), and a fidelity term is
+    /// strongest; that frame's metric then takes `a0' = a0 · max(1, curvature / (2τ Σ vᵀG v))`,
+    /// so that `P` has the objective's curvature along them. Without an a0 term (a0 = 0)
+    /// nothing is added.
+    pub fn with_end_curvature(
+        mut self,
+        end: usize,
+        curvature: f64,
+        q_end: &[f64],
+    ) -> Result<Self, Error> {
+        if end >= self.free.len() {
+            return Err(Error::BadParameter {
+                name: "preconditioner frames".into(),
+                message: format!("{end} is not one of the {} free frames", self.free.len()),
+            });
+        }
         let c = self.metric.coefficients();
         let values = self.metric.matrix_values(&self.pattern, q_end);
         let mut along = 0.0;
@@ -171,11 +196,13 @@ impl PathPreconditioner {
                 a0: c.a0 * ratio,
                 ..c
             };
-            self.end = Some(H2Metric::with_index(
+            let metric = H2Metric::with_index(
                 self.metric.index().clone(),
                 coefficients,
                 self.metric.discretization(),
-            )?);
+            )?;
+            self.ends.retain(|(a, _)| *a != end);
+            self.ends.push((end, metric));
         }
         Ok(self)
     }
@@ -222,27 +249,33 @@ impl PathPreconditioner {
         if let Some(coupled) = &mut self.coupled {
             coupled.factor = None;
         }
-        let m = self.free.len();
         let pattern = &self.pattern;
-        let metric = |a: usize| match &self.end {
-            Some(end) if a + 1 == m => end,
-            _ => &self.metric,
+        let metric = |a: usize| {
+            self.ends
+                .iter()
+                .find(|(e, _)| *e == a)
+                .map_or(&self.metric, |(_, m)| m)
         };
         if let Some(coupled) = &mut self.coupled {
             let values: Vec<Vec<f64>> = x
                 .par_chunks_exact(k)
                 .map(|q| self.metric.matrix_values(pattern, q))
                 .collect();
-            let end = self.end.as_ref().map(|end| {
-                let q = &x[(m - 1) * k..];
-                let plain = &values[m - 1];
-                end.matrix_values(pattern, q)
-                    .iter()
-                    .zip(plain)
-                    .map(|(e, p)| e - p)
-                    .collect::<Vec<f64>>()
-            });
-            coupled.factor(&values, end.as_deref())?;
+            let ends: Vec<(usize, Vec<f64>)> = self
+                .ends
+                .iter()
+                .map(|(a, end)| {
+                    let q = &x[a * k..(a + 1) * k];
+                    let extra = end
+                        .matrix_values(pattern, q)
+                        .iter()
+                        .zip(&values[*a])
+                        .map(|(e, p)| e - p)
+                        .collect();
+                    (*a, extra)
+                })
+                .collect();
+            coupled.factor(&values, &ends)?;
             self.factorisations += 1;
             return Ok(());
         }
@@ -345,8 +378,8 @@ impl Coupled {
     }
 
     /// Assembles the model from the frame matrices `values[a]` (entries of the frame pattern)
-    /// and the end frame's extra `G'_m − G_m`, and factorises it.
-    fn factor(&mut self, values: &[Vec<f64>], end: Option<&[f64]>) -> Result<(), Error> {
+    /// and the extra `G'_e − G_e` of the frames `e` in `ends`, and factorises it.
+    fn factor(&mut self, values: &[Vec<f64>], ends: &[(usize, Vec<f64>)]) -> Result<(), Error> {
         let (m, e) = (values.len(), values[0].len());
         let mut diagonal = vec![0.0; m * e];
         let mut off = Vec::new();
@@ -371,10 +404,10 @@ impl Coupled {
                 off.extend(self.off_diagonal.iter().map(|&i| -step[i]));
             }
         }
-        if let Some(end) = end {
-            diagonal[(m - 1) * e..]
+        for (a, extra) in ends {
+            diagonal[a * e..(a + 1) * e]
                 .iter_mut()
-                .zip(end)
+                .zip(extra)
                 .for_each(|(d, v)| *d += v);
         }
         diagonal.extend(off);
@@ -385,6 +418,24 @@ impl Coupled {
         self.factor = Some(factor);
         Ok(())
     }
+}
+
+/// `Σ_axes vᵀ∇²f v` of `f` at `x` along the three unit translations `v` of the frame whose
+/// flat `n × 3` coordinates are `x[frame]`, by Hessian-vector products on the tape: the
+/// curvature [`PathPreconditioner::with_end_curvature`] takes.
+pub fn translation_curvature<F: Function>(f: &F, x: &[f64], frame: Range<usize>) -> f64 {
+    let mut objective = TapeObjective::new(f);
+    let (mut v, mut hv) = (vec![0.0; x.len()], vec![0.0; x.len()]);
+    (0..3)
+        .map(|axis| {
+            v.iter_mut().enumerate().for_each(|(i, vi)| {
+                let along = frame.contains(&i) && (i - frame.start) % 3 == axis;
+                *vi = if along { 1.0 } else { 0.0 };
+            });
+            solvers::Objective::hvp(&mut objective, x, &v, &mut hv);
+            v.iter().zip(&hv).map(|(a, b)| a * b).sum::<f64>()
+        })
+        .sum()
 }
 
 /// `T = DᵀD` on the frames `free` of an `n_frames`-frame path (`m × m`).

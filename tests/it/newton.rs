@@ -169,6 +169,7 @@ fn sparse_newton_converges_quadratically_on_a_geodesic() {
 fn tight_geodesic(m: &H2Metric, a: &[f64], b: &[f64], frames: usize) -> Vec<Vec<f64>> {
     let config = GeodesicConfig {
         frames: vec![3, frames],
+        coarse_ftol: 0.0,
         solver: SolverConfig {
             name: "newton".into(),
             gtol: 1e-13,
@@ -276,6 +277,7 @@ fn newton_needs_a_problem_with_a_hessian() {
     let m = metric(&a, Discretization::Standard);
     let config = GeodesicConfig {
         frames: vec![3],
+        coarse_ftol: 0.0,
         solver: SolverConfig {
             name: "newton".into(),
             ..SolverConfig::default()

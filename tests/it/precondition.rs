@@ -111,9 +111,10 @@ fn coupled_preconditioner_with_end_curvature() {
     let n3 = q.len();
     let n_frames = 5;
     let build = |free: Vec<usize>, coupled: bool| {
+        let end = free.len() - 1;
         let p = PathPreconditioner::new(&metric, n_frames, free)
             .unwrap()
-            .with_end_curvature(1e6, &q)
+            .with_end_curvature(end, 1e6, &q)
             .unwrap();
         if coupled {
             p.coupled(n_frames).unwrap()
@@ -169,6 +170,7 @@ fn preconditioned_geodesic_converges_on_a_fine_mesh() {
     let solve = |precondition: bool, name: &str| {
         let config = GeodesicConfig {
             frames: vec![5],
+            coarse_ftol: 0.0,
             solver: SolverConfig {
                 name: name.into(),
                 ftol: if name == "newton-cg" { 0.0 } else { 1e-15 },
@@ -312,7 +314,7 @@ fn star_preconditioner_inverts_the_frozen_mean_hessian() {
         }
         add(*chain.last().unwrap(), None);
     }
-    let mut p = PathPreconditioner::star(&metric, n_frames, n_paths).unwrap();
+    let mut p = PathPreconditioner::star(&metric, n_frames, n_paths, false).unwrap();
     let mut z = vec![0.0; m * n3];
     assert!(p.apply(&q.repeat(m), &hv, &mut z));
     let error = z
@@ -320,8 +322,46 @@ fn star_preconditioner_inverts_the_frozen_mean_hessian() {
         .zip(&v)
         .fold(0.0f64, |e, (a, b)| e.max((a - b).abs()));
     assert!(error < 1e-8, "P⁻¹ H v differs from v by {error:e}");
-    assert!(PathPreconditioner::star(&metric, 1, n_paths).is_err());
-    assert!(PathPreconditioner::star(&metric, n_frames, 0).is_err());
+    assert!(PathPreconditioner::star(&metric, 1, n_paths, false).is_err());
+    assert!(PathPreconditioner::star(&metric, n_frames, 0, false).is_err());
+    assert!(p.with_end_curvature(m, 1e6, &q).is_err());
+}
+
+/// The star of an unregistered mean: free end frames, each with its fidelity's curvature (the
+/// only terms that pin the star's common translation). The model is symmetric positive
+/// definite.
+#[test]
+fn free_star_with_end_curvatures_is_symmetric_positive_definite() {
+    let (metric, q) = bent_sphere_metric();
+    let (n3, n_frames, n_paths) = (q.len(), 3, 2);
+    let per_path = n_frames - 1;
+    let m = 1 + n_paths * per_path;
+    let mut p = PathPreconditioner::star(&metric, n_frames, n_paths, true).unwrap();
+    for i in 0..n_paths {
+        p = p.with_end_curvature((i + 1) * per_path, 1e6, &q).unwrap();
+    }
+    let u: Vec<f64> = (0..m * n3)
+        .map(|i| ((i * 5 % 13) as f64 - 6.0) * 0.1)
+        .collect();
+    let w: Vec<f64> = (0..m * n3)
+        .map(|i| ((i * 3 % 7) as f64 - 3.0) * 0.2)
+        .collect();
+    let mut apply = |r: &[f64]| {
+        let mut z = vec![0.0; r.len()];
+        assert!(p.apply(&q.repeat(m), r, &mut z));
+        z
+    };
+    let (pu, pw) = (apply(&u), apply(&w));
+    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+    let (uw, wu) = (dot(&u, &pw), dot(&w, &pu));
+    assert!(
+        (uw - wu).abs() < 1e-9 * uw.abs().max(wu.abs()),
+        "not symmetric: {uw} vs {wu}"
+    );
+    assert!(
+        dot(&u, &pu) > 0.0 && dot(&w, &pw) > 0.0,
+        "not positive definite"
+    );
 }
 
 /// A registered Karcher mean on a fine sphere reaches its gradient tolerance with the star
@@ -365,6 +405,68 @@ fn preconditioned_mean_converges_on_a_fine_mesh() {
     };
     let (with, without) = (solve(true), solve(false));
     assert_preconditioning_pays(&with, &without);
+}
+
+/// An unregistered Karcher mean (varifold end terms, samples in other connectivities) with the
+/// free star preconditioner reaches a lower objective than plain L-BFGS in the same number of
+/// iterations. Neither converges within them: with every frame free and the fidelity blind to
+/// tangential motion, the objective is (in the continuum) invariant under reparametrising the
+/// whole star, so its discrete minimum lies along nearly flat directions.
+#[test]
+fn preconditioned_unregistered_mean_descends_further() {
+    use elastica::energy::latent::VertexSpace;
+    use elastica::mesh::geometry::FaceIndex;
+    use elastica::problem::matching::FidelityStage;
+    use elastica::problem::mean::{MeanConfig, Samples, karcher_mean};
+    let template = icosphere(3, 1.0);
+    let coarse = icosphere(2, 1.0);
+    let samples: Vec<elastica::mesh::Mesh> = [(Axis::X, 0.8), (Axis::Y, -0.6)]
+        .iter()
+        .map(|&(axis, angle)| bend(&coarse, axis, angle))
+        .collect();
+    let metric = default_metric(&template);
+    let faces = FaceIndex::new(&template.faces, template.n_vertices()).unwrap();
+    let solve = |precondition: bool| {
+        let config = MeanConfig {
+            stages: vec![FidelityStage {
+                sigma: 0.3,
+                lambda: 1e3,
+            }],
+            solver: SolverConfig {
+                max_iterations: 150,
+                ftol: 1e-15,
+                precondition,
+                ..MeanConfig::default().solver
+            },
+            ..MeanConfig::default()
+        };
+        karcher_mean(
+            &metric,
+            &VertexSpace {
+                n_vertices: template.n_vertices(),
+            },
+            &faces,
+            &template.positions_flat(),
+            &Samples::Unregistered(&samples),
+            &config,
+            &SolveContext::default(),
+        )
+        .unwrap()
+        .reports
+        .remove(0)
+    };
+    let (with, without) = (solve(true), solve(false));
+    println!(
+        "preconditioned: {} iterations, E = {}; plain: {} iterations, E = {}",
+        with.iterations, with.objective, without.iterations, without.objective
+    );
+    assert!(with.objective.is_finite() && without.iterations == with.iterations);
+    assert!(
+        with.objective < without.objective,
+        "preconditioned {} is not below plain {}",
+        with.objective,
+        without.objective
+    );
 }
 
 /// The preconditioned stage reached its gradient tolerance, in fewer than half the plain stage's

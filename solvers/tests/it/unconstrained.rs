@@ -290,3 +290,68 @@ fn test_problems_have_correct_derivatives() {
         "Beale has no HVP"
     );
 }
+
+/// `f = ½ Σ aᵢ xᵢ²` (condition number 10⁴) with a preconditioner whose model is off by a
+/// constant factor `c` and, entry by entry, by up to 2× either way: `P = diag(aᵢ/(c·wᵢ))`,
+/// `wᵢ ∈ [½, 2]`.
+struct ScaledModel {
+    a: Vec<f64>,
+    w: Vec<f64>,
+    c: f64,
+}
+
+impl Objective for ScaledModel {
+    fn dim(&self) -> usize {
+        self.a.len()
+    }
+    fn eval(&mut self, x: &[f64], grad: Option<&mut [f64]>) -> f64 {
+        if let Some(g) = grad {
+            for ((gi, ai), xi) in g.iter_mut().zip(&self.a).zip(x) {
+                *gi = ai * xi;
+            }
+        }
+        0.5 * self.a.iter().zip(x).map(|(a, x)| a * x * x).sum::<f64>()
+    }
+    fn precondition(&mut self, _x: &[f64], r: &[f64], z: &mut [f64]) -> bool {
+        for (i, (zi, ri)) in z.iter_mut().zip(r).enumerate() {
+            *zi = self.c * self.w[i] * ri / self.a[i];
+        }
+        true
+    }
+}
+
+/// Preconditioned L-BFGS learns the scale of its model from the steps: with a model 4× too
+/// soft or 4× too stiff, the full step is accepted at almost every iteration (one evaluation
+/// each), where an unscaled `H⁰ = P⁻¹` needs two or more.
+#[test]
+fn lbfgs_learns_the_scale_of_its_preconditioner() {
+    let n = 200;
+    let a: Vec<f64> = (0..n)
+        .map(|i| 10f64.powf(4.0 * i as f64 / (n - 1) as f64))
+        .collect();
+    let w: Vec<f64> = (0..n)
+        .map(|i| 2f64.powf(((i * 37 % 101) as f64 / 50.0) - 1.0))
+        .collect();
+    let x0: Vec<f64> = (0..n).map(|i| 1.0 + (i % 7) as f64 * 0.1).collect();
+    for c in [4.0, 0.25] {
+        let mut f = ScaledModel {
+            a: a.clone(),
+            w: w.clone(),
+            c,
+        };
+        let mut options = MinimizerOptions::default();
+        options.stop.ftol = 0.0;
+        let (r, _) = solve("lbfgs", options, &mut f, &x0);
+        println!(
+            "c = {c}: {} iterations, {} evaluations",
+            r.iterations, r.evaluations
+        );
+        assert_eq!(r.stop_reason, StopReason::GradientTolerance, "c = {c}");
+        assert!(
+            r.evaluations * 4 <= r.iterations * 5 + 8,
+            "c = {c}: {} iterations, {} evaluations",
+            r.iterations,
+            r.evaluations
+        );
+    }
+}
