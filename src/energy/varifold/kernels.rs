@@ -24,6 +24,11 @@ pub(super) trait Spatial: Copy + Send + Sync {
     }
     /// The squared distance at which `k` falls to `tau ∈ (0, 1)` (`k` decreases with `ρ`).
     fn cutoff2(&self, tau: f64) -> f64;
+    /// `ln k(ρ)` when `k` is an exponential `exp(ℓ(ρ))` (see [`product`]), else `None`.
+    #[inline(always)]
+    fn exponent<T: Arith>(&self, _rho: T) -> Option<T> {
+        None
+    }
 }
 
 /// `k = exp(−ρ)`, `k'/k = −1`.
@@ -36,6 +41,10 @@ impl Spatial for Gaussian {
     #[inline(always)]
     fn eval<T: Arith>(&self, rho: T) -> (T, T) {
         ((-rho).exp(), T::cst(-1.0))
+    }
+    #[inline(always)]
+    fn exponent<T: Arith>(&self, rho: T) -> Option<T> {
+        Some(-rho)
     }
     fn inv_sigma2(&self) -> f64 {
         self.inv_sigma2
@@ -69,6 +78,22 @@ impl Spatial for Cauchy {
 pub(super) trait Orientation: Copy + Send + Sync {
     /// `(ζ, ζ', ζ − u ζ')`.
     fn eval<T: Arith>(&self, u: T) -> (T, T, T);
+    /// `ln ζ(u)` when `ζ` is an exponential `exp(ℓ(u))` (see [`product`]), else `None`.
+    #[inline(always)]
+    fn exponent<T: Arith>(&self, _u: T) -> Option<T> {
+        None
+    }
+}
+
+/// The pair weight's kernel factor `k(ρ) ζ(u)`: one `exp(ln k + ln ζ)` when both kernels are
+/// exponentials (Gaussian × oriented, unoriented Gaussian or constant), else the product of
+/// their values. (The choice is made per kernel type, so it costs nothing in the pair loop.)
+#[inline(always)]
+pub(super) fn product<T: Arith, K: Spatial, Z: Orientation>(k: K, z: Z, rho: T, u: T) -> T {
+    match (k.exponent(rho), z.exponent(u)) {
+        (Some(a), Some(b)) => (a + b).exp(),
+        _ => k.eval(rho).0 * z.eval(u).0,
+    }
 }
 
 /// Current: `ζ(u) = u` (`a_f a_g ζ = N_f·N_g`).
@@ -119,6 +144,11 @@ impl Orientation for Oriented {
         let e = (cu - c).exp();
         (e, c * e, e - cu * e)
     }
+    #[inline(always)]
+    fn exponent<T: Arith>(&self, u: T) -> Option<T> {
+        let c = T::cst(self.c);
+        Some(c * u - c)
+    }
 }
 
 /// Unoriented Gaussian: `ζ(u) = exp(c (u² − 1))` with `c = 2/σ_n²`.
@@ -136,6 +166,11 @@ impl Orientation for UnorientedGaussian {
         let slope = (cu + cu) * e;
         (e, slope, e - slope * u)
     }
+    #[inline(always)]
+    fn exponent<T: Arith>(&self, u: T) -> Option<T> {
+        let c = T::cst(self.c);
+        Some(c * u * u - c)
+    }
 }
 
 /// Constant: `ζ = 1` (the measure of the centres only).
@@ -146,6 +181,10 @@ impl Orientation for Constant {
     #[inline(always)]
     fn eval<T: Arith>(&self, _: T) -> (T, T, T) {
         (T::one(), T::zero(), T::one())
+    }
+    #[inline(always)]
+    fn exponent<T: Arith>(&self, _: T) -> Option<T> {
+        Some(T::zero())
     }
 }
 
@@ -179,5 +218,108 @@ fn with_orientation<K: Spatial, P: KernelPass>(
             pass.run(k, UnorientedGaussian { c: c(sigma_n) })
         }
         OrientationKernel::Constant => pass.run(k, Constant),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::energy::varifold::lanes::Pack;
+
+    /// Every kernel pair (σ_n = 0.5 where there is one).
+    fn every_pair() -> Vec<VarifoldParams> {
+        let orientations = [
+            OrientationKernel::Current,
+            OrientationKernel::Absolute,
+            OrientationKernel::Unoriented,
+            OrientationKernel::Oriented { sigma_n: 0.5 },
+            OrientationKernel::UnorientedGaussian { sigma_n: 0.5 },
+            OrientationKernel::Constant,
+        ];
+        [SpatialKernel::Gaussian, SpatialKernel::Cauchy]
+            .into_iter()
+            .flat_map(|spatial| {
+                orientations.map(|orientation| VarifoldParams {
+                    spatial,
+                    orientation,
+                    ..VarifoldParams::new(1.0)
+                })
+            })
+            .collect()
+    }
+
+    /// `(ρ, u)` spread over `[0, 40] × [−1, 1]` (a fixed sequence, 64 of them).
+    fn inputs() -> Vec<(f64, f64)> {
+        (0..64)
+            .map(|i| {
+                let t = (i as f64 * 0.618_033_988_749_895).fract();
+                (40.0 * (i as f64 / 63.0).powi(2), 2.0 * t - 1.0)
+            })
+            .collect()
+    }
+
+    /// The largest `|product − k ζ| / (k ζ)` over [`inputs`] in units of
+    /// `ε (1 + ρ + 16)` (`ε` of the arithmetic: the exponent's rounding, `|ln ζ| ≤ 16` here),
+    /// in `f64`, `F64x4` and `F32x8` (the lanes only where the CPU has them).
+    struct Worst;
+
+    impl KernelPass for Worst {
+        type Output = [f64; 3];
+        fn run<K: Spatial, Z: Orientation>(self, k: K, z: Z) -> [f64; 3] {
+            let inputs = inputs();
+            let relative = |fused: f64, two: f64, rho: f64, eps: f64| {
+                (fused - two).abs() / two.abs().max(f64::MIN_POSITIVE) / (eps * (17.0 + rho))
+            };
+            let mut worst = [0.0f64; 3];
+            for &(rho, u) in &inputs {
+                let two = k.eval(rho).0 * z.eval(u).0;
+                worst[0] = worst[0].max(relative(product(k, z, rho, u), two, rho, f64::EPSILON));
+            }
+            #[cfg(target_arch = "x86_64")]
+            if crate::energy::varifold::op::has_lanes() {
+                use crate::energy::varifold::lanes::{F32x8, F64x4};
+                fn lanes<P: Pack, K: Spatial, Z: Orientation>(
+                    k: K,
+                    z: Z,
+                    inputs: &[(P::Elem, P::Elem)],
+                ) -> Vec<(P::Elem, P::Elem)> {
+                    let column = |pick: fn(&(P::Elem, P::Elem)) -> P::Elem| {
+                        inputs.iter().map(pick).collect::<Vec<_>>()
+                    };
+                    let (rho, u) = (column(|x| x.0), column(|x| x.1));
+                    let (mut fused, mut two) = (rho.clone(), rho.clone());
+                    for i in (0..inputs.len()).step_by(P::LANES) {
+                        let (r, c) = (P::load(&rho, i), P::load(&u, i));
+                        product(k, z, r, c).store(&mut fused, i);
+                        (k.eval(r).0 * z.eval(c).0).store(&mut two, i);
+                    }
+                    fused.into_iter().zip(two).collect()
+                }
+                let wide: Vec<(f64, f64)> = inputs.clone();
+                for (&(rho, _), (fused, two)) in inputs.iter().zip(lanes::<F64x4, K, Z>(k, z, &wide)) {
+                    worst[1] = worst[1].max(relative(fused, two, rho, f64::EPSILON));
+                }
+                let narrow: Vec<(f32, f32)> =
+                    inputs.iter().map(|&(r, u)| (r as f32, u as f32)).collect();
+                for (&(rho, _), (fused, two)) in inputs.iter().zip(lanes::<F32x8, K, Z>(k, z, &narrow)) {
+                    let eps = f32::EPSILON as f64;
+                    worst[2] = worst[2].max(relative(fused as f64, two as f64, rho, eps));
+                }
+            }
+            worst
+        }
+    }
+
+    #[test]
+    fn one_exponential_is_the_product_of_the_two_to_rounding() {
+        for params in every_pair() {
+            let worst = dispatch(&params, Worst);
+            assert!(
+                worst.iter().all(|&w| w <= 4.0),
+                "{:?} × {:?}: {worst:?} (units of ε (1 + ρ + 16))",
+                params.spatial,
+                params.orientation
+            );
+        }
     }
 }

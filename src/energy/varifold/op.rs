@@ -20,12 +20,14 @@ use autodiff::{CustomOp, Scalar, View};
 use rayon::prelude::*;
 
 use super::clusters::LEAF;
-use super::kernels::{KernelPass, Orientation, Spatial, dispatch};
+use super::kernels::{self, KernelPass, Orientation, Spatial, dispatch};
 use super::lanes::{Arith, Pack, Two};
 #[cfg(target_arch = "x86_64")]
 use super::lanes::{F32x8, F64x4};
 use super::layout::{Faces, Frame, Prepared, Set, prepare};
-use super::pairs::{First, Pair, ROW, Sums, Work, first_faces, first_pair, next_tile, tiles};
+use super::pairs::{
+    First, Geometry, Pair, ROW, Sums, Work, first_faces, first_pair, next_tile, tiles,
+};
 use super::symmetric;
 use super::{Precision, TargetData, VarifoldParams};
 
@@ -85,9 +87,9 @@ fn collect_runs<E, K: Spatial>(
 
 /// The pair loop's body: two first faces of the source against one vector of target faces at
 /// `g` (`B::LANES` divides [`LEAF`], so runs of whole leaves hold whole vectors). Over the
-/// target faces `g` of the pairs with a first face: `Σ k a_g ζ` and, when `GRAD`,
-/// `Σ (k'/k) k a_g ζ d`, `Σ k a_g ζ' n_g` and `Σ k a_g (ζ − u ζ')` (see `kernels`; without
-/// `GRAD` the compiler drops the derivative terms of the kernels).
+/// target faces `g` of the pairs with a first face: `Σ k a_g ζ` (`k ζ` by
+/// [`kernels::product`], one exponential for two exponential kernels) and, when `GRAD`,
+/// `Σ (k'/k) k a_g ζ d`, `Σ k a_g ζ' n_g` and `Σ k a_g (ζ − u ζ')` (see `kernels`).
 /// (No closures: they would not inherit the caller's target features.)
 #[inline(always)]
 fn pair_sums<B: Pack, K: Spatial, Z: Orientation, const GRAD: bool>(
@@ -98,13 +100,16 @@ fn pair_sums<B: Pack, K: Spatial, Z: Orientation, const GRAD: bool>(
     g: usize,
     mut s: Sums<Two<B>>,
 ) -> Sums<Two<B>> {
+    if !GRAD {
+        let geometry = Geometry::new(f, set, g);
+        let kz = kernels::product(k, z, geometry.rho, geometry.u);
+        s.value = geometry.area.mul_add(kz, s.value);
+        return s;
+    }
     let p = Pair::new(k, z, f, set, g);
     let ka = p.k * p.area;
     let kaz = ka * p.zeta;
     s.value = s.value + kaz;
-    if !GRAD {
-        return s;
-    }
     let w = p.ratio * kaz;
     let kad = ka * p.dzeta;
     for i in 0..3 {

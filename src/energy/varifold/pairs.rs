@@ -166,9 +166,46 @@ fn load_both<P: Pack>(column: &[P::Elem], g: usize) -> Two<P> {
     Two::new(v, v)
 }
 
-/// What the pair loops share for two first faces against one vector of second faces at `g`:
-/// `d = c_f − c_g` (scaled), `(k, k'/k)` at `ρ = |d|²`, the second faces' normals, `(ζ, ζ',
-/// ζ − u ζ')` of their cosine and their areas.
+/// The arguments of the kernels for two first faces against one vector of second faces at
+/// `g`: `d = c_f − c_g` (scaled), `ρ = |d|²`, the second faces' normals, their cosine `u` with
+/// the first faces' normals, and their areas.
+pub(super) struct Geometry<B> {
+    pub d: [Two<B>; 3],
+    pub rho: Two<B>,
+    pub ng: [Two<B>; 3],
+    pub u: Two<B>,
+    pub area: Two<B>,
+}
+
+impl<B: Pack> Geometry<B> {
+    #[inline(always)]
+    pub fn new(f: &First<B>, set: &Faces<B::Elem>, g: usize) -> Self {
+        macro_rules! load {
+            ($column:expr) => {
+                load_both::<B>(&$column, g)
+            };
+        }
+        let d = [
+            f.c[0] - load!(set.c[0]),
+            f.c[1] - load!(set.c[1]),
+            f.c[2] - load!(set.c[2]),
+        ];
+        let rho = d[0].mul_add(d[0], d[1].mul_add(d[1], d[2] * d[2]));
+        let ng = [load!(set.n[0]), load!(set.n[1]), load!(set.n[2])];
+        let u = f.n[0].mul_add(ng[0], f.n[1].mul_add(ng[1], f.n[2] * ng[2]));
+        Geometry {
+            d,
+            rho,
+            ng,
+            u,
+            area: load!(set.area),
+        }
+    }
+}
+
+/// What the pair loops with a gradient share for two first faces against one vector of second
+/// faces at `g`: the [`Geometry`]'s `d`, normals and areas, `(k, k'/k)` at `ρ` and
+/// `(ζ, ζ', ζ − u ζ')` at `u`.
 pub(super) struct Pair<B> {
     pub d: [Two<B>; 3],
     pub k: Two<B>,
@@ -189,20 +226,14 @@ impl<B: Pack> Pair<B> {
         set: &Faces<B::Elem>,
         g: usize,
     ) -> Self {
-        macro_rules! load {
-            ($column:expr) => {
-                load_both::<B>(&$column, g)
-            };
-        }
-        let d = [
-            f.c[0] - load!(set.c[0]),
-            f.c[1] - load!(set.c[1]),
-            f.c[2] - load!(set.c[2]),
-        ];
-        let rho = d[0].mul_add(d[0], d[1].mul_add(d[1], d[2] * d[2]));
+        let Geometry {
+            d,
+            rho,
+            ng,
+            u,
+            area,
+        } = Geometry::new(f, set, g);
         let (k, ratio) = k.eval(rho);
-        let ng = [load!(set.n[0]), load!(set.n[1]), load!(set.n[2])];
-        let u = f.n[0].mul_add(ng[0], f.n[1].mul_add(ng[1], f.n[2] * ng[2]));
         let (zeta, dzeta, tangential) = z.eval(u);
         Pair {
             d,
@@ -212,7 +243,7 @@ impl<B: Pack> Pair<B> {
             zeta,
             dzeta,
             tangential,
-            area: load!(set.area),
+            area,
         }
     }
 }
