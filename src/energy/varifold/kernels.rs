@@ -295,13 +295,14 @@ mod tests {
                     }
                     fused.into_iter().zip(two).collect()
                 }
-                let wide: Vec<(f64, f64)> = inputs.clone();
-                for (&(rho, _), (fused, two)) in inputs.iter().zip(lanes::<F64x4, K, Z>(k, z, &wide)) {
+                let wide = lanes::<F64x4, K, Z>(k, z, &inputs);
+                for (&(rho, _), (fused, two)) in inputs.iter().zip(wide) {
                     worst[1] = worst[1].max(relative(fused, two, rho, f64::EPSILON));
                 }
                 let narrow: Vec<(f32, f32)> =
                     inputs.iter().map(|&(r, u)| (r as f32, u as f32)).collect();
-                for (&(rho, _), (fused, two)) in inputs.iter().zip(lanes::<F32x8, K, Z>(k, z, &narrow)) {
+                let narrow = lanes::<F32x8, K, Z>(k, z, &narrow);
+                for (&(rho, _), (fused, two)) in inputs.iter().zip(narrow) {
                     let eps = f32::EPSILON as f64;
                     worst[2] = worst[2].max(relative(fused as f64, two as f64, rho, eps));
                 }
