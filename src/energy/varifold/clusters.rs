@@ -15,6 +15,8 @@ use std::ops::Range;
 pub(super) const LEAF: usize = 8;
 /// Slots are padded to a multiple of this with faces of zero area.
 pub(super) const PAD: usize = 8;
+/// Leaves whose distances to a query box [`Clusters::near`] computes in one batch.
+const BATCH: usize = 32;
 
 /// A box and the area it holds.
 #[derive(Clone, Copy, Debug)]
@@ -74,6 +76,49 @@ pub(super) struct Clusters {
     nodes: Vec<Node>,
     /// Node index of each leaf.
     leaves: Vec<usize>,
+    /// The leaves' boxes.
+    boxes: LeafBoxes,
+}
+
+/// The boxes and masses of the leaves as columns, so that the distances of many leaves to one
+/// query box are computed in lanes.
+#[derive(Default)]
+struct LeafBoxes {
+    lo: [Vec<f64>; 3],
+    hi: [Vec<f64>; 3],
+    mass: Vec<f64>,
+}
+
+impl LeafBoxes {
+    fn new(bounds: impl Iterator<Item = Bounds>) -> Self {
+        let mut boxes = LeafBoxes::default();
+        for b in bounds {
+            for i in 0..3 {
+                boxes.lo[i].push(b.lo[i]);
+                boxes.hi[i].push(b.hi[i]);
+            }
+            boxes.mass.push(b.mass);
+        }
+        boxes
+    }
+
+    /// `out[j]` = [`Bounds::distance2`] from `query` to leaf `leaves.start + j` (the same
+    /// values: the larger gap by a comparison, squares summed in axis order), one pass.
+    #[inline(always)]
+    fn distances2(&self, query: &Bounds, leaves: Range<usize>, out: &mut [f64]) {
+        let n = leaves.len();
+        let lo: [&[f64]; 3] = std::array::from_fn(|i| &self.lo[i][leaves.clone()]);
+        let hi: [&[f64]; 3] = std::array::from_fn(|i| &self.hi[i][leaves.clone()]);
+        for (j, d2) in out[..n].iter_mut().enumerate() {
+            let mut sum = 0.0;
+            for i in 0..3 {
+                let (a, b) = (query.lo[i] - hi[i][j], lo[i][j] - query.hi[i]);
+                let gap = if a > b { a } else { b };
+                sum += if gap > 0.0 { gap * gap } else { 0.0 };
+            }
+            *d2 = sum;
+        }
+    }
 }
 
 impl Clusters {
@@ -88,10 +133,12 @@ impl Clusters {
             areas: Vec::new(),
             nodes: Vec::new(),
             leaves: Vec::new(),
+            boxes: LeafBoxes::default(),
         };
         if n_faces > 0 {
             clusters.build(&mut ids, 0, centres, areas);
         }
+        clusters.boxes = LeafBoxes::new(clusters.leaves.iter().map(|&n| clusters.nodes[n].bounds));
         ids.resize(n_faces.div_ceil(PAD) * PAD, u32::MAX);
         let slot = |f: u32| (f != u32::MAX).then_some(f as usize);
         clusters.points = ids
@@ -251,20 +298,24 @@ impl Clusters {
             return (pairs, 0.0);
         }
         let mut dropped = 0.0;
+        let mut d2 = [0.0; BATCH];
         for piece in pieces {
             let mut open: Option<Range<usize>> = None;
-            for leaf in piece.start / LEAF..piece.end.div_ceil(LEAF) {
-                let bounds = self.leaf_bounds(leaf);
-                let d2 = query.distance2(bounds);
-                let slots = self.leaf_slots(leaf);
-                if d2 >= cutoff2 {
-                    dropped += kernel(d2) * query.mass * bounds.mass;
-                    if let Some(run) = open.take() {
-                        pairs += self.real_in(&run) as u64;
-                        runs.push(run);
+            let leaves = piece.start / LEAF..piece.end.div_ceil(LEAF);
+            for start in leaves.clone().step_by(BATCH) {
+                let batch = start..(start + BATCH).min(leaves.end);
+                self.boxes.distances2(query, batch.clone(), &mut d2);
+                for (leaf, &d2) in batch.zip(&d2) {
+                    let slots = self.leaf_slots(leaf);
+                    if d2 >= cutoff2 {
+                        dropped += kernel(d2) * query.mass * self.boxes.mass[leaf];
+                        if let Some(run) = open.take() {
+                            pairs += self.real_in(&run) as u64;
+                            runs.push(run);
+                        }
+                    } else {
+                        open = Some(open.map_or(slots.clone(), |run| run.start..slots.end));
                     }
-                } else {
-                    open = Some(open.map_or(slots.clone(), |run| run.start..slots.end));
                 }
             }
             if let Some(run) = open {
@@ -353,6 +404,26 @@ mod tests {
             let mut all = Vec::new();
             assert_eq!(c.collect(q, f64::INFINITY, kernel, 0..n, &mut all), 0.0);
             assert_eq!(all, vec![0..c.n_slots()]);
+        }
+    }
+
+    #[test]
+    fn near_a_group_then_near_a_leaf_is_near_the_leaf() {
+        let (centres, areas) = grid(1000);
+        let c = Clusters::new(&centres, &areas);
+        let kernel = |d2: f64| (-d2).exp();
+        let n = c.n_leaves();
+        for (first, count) in [(0, 4), (17, 4), (40, 3), (n - 2, 2)] {
+            let slots = c.leaf_slots(first).start..c.leaf_slots(first + count - 1).end;
+            let group = c.faces_bounds(slots.start..slots.end.min(c.n_faces));
+            let (mut near_group, mut from_group, mut direct) = (Vec::new(), Vec::new(), Vec::new());
+            c.collect(&group, 9.0, kernel, 0..n, &mut near_group);
+            for leaf in first..first + count {
+                let q = c.leaf_bounds(leaf);
+                c.near(&near_group, q, 9.0, kernel, &mut from_group);
+                c.collect(q, 9.0, kernel, 0..n, &mut direct);
+                assert_eq!(from_group, direct, "leaf {leaf} of the group from {first}");
+            }
         }
     }
 }

@@ -2,15 +2,17 @@
 //! pass over face pairs, nothing stored per pair, and its driver [`evaluate`] (the weighted
 //! sums `Σ_terms w_v ⟨S, set⟩` and their gradients).
 //!
-//! Faces are laid out in the order of their clusters (`layout`). For `⟨S,T⟩` each task takes
-//! one leaf of source faces, collects the runs of target faces it must meet (all of them, or
-//! those the certified truncation keeps) and sums over them, two source faces at a time (the
-//! halves of a [`Two`]) against one vector of target faces; `⟨S,S⟩` goes over unordered pairs
-//! in [`symmetric`], both built from the pieces in `pairs`. On `f64`/`f32` tapes with AVX2 and
-//! FMA the vectors hold 4 (`f64`) or 8 (`f32`) faces and `exp` is a polynomial; otherwise (dual
-//! numbers, other CPUs) one face in the tape's scalar. Tasks are fixed by the data and their
-//! results are added in a fixed order: bit-identical for any number of threads. A pass without
-//! gradient (`want_grad` false, [`cross`]) sums only the kernel values of the other sets.
+//! Faces are laid out in the order of their clusters (`layout`). For `⟨S,T⟩` each task takes a
+//! few consecutive leaves of source faces, walks the target's tree once for the box of all of
+//! them, keeps per leaf the runs of target faces it must meet (all of them, or those the
+//! certified truncation keeps: the same runs as a walk per leaf) and sums over them, two source
+//! faces at a time (the halves of a [`Two`]) against one vector of target faces; `⟨S,S⟩` goes
+//! over unordered pairs in [`symmetric`], both built from the pieces in `pairs`. On `f64`/`f32`
+//! tapes with AVX2 and FMA the vectors hold 4 (`f64`) or 8 (`f32`) faces and `exp` is a
+//! polynomial; otherwise (dual numbers, other CPUs) one face in the tape's scalar. Tasks are
+//! fixed by the data and their results are added in a fixed order: bit-identical for any number
+//! of threads. A pass without gradient (`want_grad` false, [`cross`]) sums only the kernel
+//! values of the other sets.
 
 use std::any::TypeId;
 use std::ops::Range;
@@ -30,6 +32,9 @@ use super::pairs::{
 };
 use super::symmetric;
 use super::{Precision, TargetData, VarifoldParams};
+
+/// Consecutive source leaves that share one walk of each target tree (a task of the pass).
+const GROUP: usize = 4;
 
 /// A face set with its weights `(w_v, w_g)`.
 type Weighted<'a, E> = (Set<'a, E>, (f64, f64));
@@ -120,90 +125,127 @@ fn pair_sums<B: Pack, K: Spatial, Z: Orientation, const GRAD: bool>(
     s
 }
 
-/// Rows of the source faces of `leaf` against the other sets (`rows` holds `ROW` values per
-/// slot of the leaf; only the values unless `GRAD`). The leaf's faces go two at a time, each
-/// pair of them against the target leaves near the box of their centres.
+/// Rows of the source faces of the leaves of group `group` (the [`GROUP`] leaves from
+/// `group · GROUP`) against the other sets (`rows` holds `ROW` values per slot of the group;
+/// only the values unless `GRAD`): per set, the tree gives the target leaves near the box of
+/// the group's faces, those near each leaf's box are kept of them, and [`leaf_rows`] sums.
+#[inline(always)]
+fn group_rows<B: Pack, K: Spatial, Z: Orientation, const GRAD: bool>(
+    k: K,
+    z: Z,
+    job: &Job<'_, B::Elem>,
+    group: usize,
+    rows: &mut [B::Sum],
+) {
+    let clusters = job.source.clusters;
+    let leaves = group * GROUP..((group + 1) * GROUP).min(clusters.n_leaves());
+    let slots = clusters.leaf_slots(leaves.start).start..clusters.leaf_slots(leaves.end - 1).end;
+    let query = clusters.faces_bounds(slots.start..slots.end.min(clusters.n_faces));
+    let mut runs = Runs::default();
+    for term in job.terms {
+        let target = term.set.clusters;
+        let all = 0..target.n_leaves();
+        target.collect(&query, job.cutoff2, |_| 0.0, all, &mut runs.group);
+        for (leaf, rows) in leaves.clone().zip(rows.chunks_mut(ROW * LEAF)) {
+            let near = clusters.leaf_bounds(leaf);
+            target.near(&runs.group, near, job.cutoff2, |_| 0.0, &mut runs.leaf);
+            leaf_rows::<B, K, Z, GRAD>(k, z, job, leaf, term, &mut runs, rows);
+        }
+    }
+}
+
+/// The runs of target slots [`group_rows`] and [`leaf_rows`] work on, kept across leaves.
+#[derive(Default)]
+struct Runs {
+    /// Near the group's box.
+    group: Vec<Range<usize>>,
+    /// Near the leaf's box.
+    leaf: Vec<Range<usize>>,
+    /// The current tile of `leaf`.
+    tile: Vec<Range<usize>>,
+    /// Near the box of the current two first faces.
+    faces: Vec<Range<usize>>,
+}
+
+/// Adds to `rows` (`ROW` values per slot of `leaf`; only the values unless `GRAD`) the sums of
+/// the source faces of `leaf` against the slots `runs.leaf` of `term`'s set: the leaf's faces
+/// go two at a time, each pair of them against the target leaves near the box of their
+/// centres.
 #[inline(always)]
 fn leaf_rows<B: Pack, K: Spatial, Z: Orientation, const GRAD: bool>(
     k: K,
     z: Z,
     job: &Job<'_, B::Elem>,
     leaf: usize,
+    term: &Term<'_, B::Elem>,
+    runs: &mut Runs,
     rows: &mut [B::Sum],
 ) {
     let src = job.source.faces;
     let slots = job.source.clusters.leaf_slots(leaf);
     let n_real = job.source.clusters.real_in(&slots);
-    let (mut runs, mut face_runs) = (Vec::new(), Vec::new());
     let (one, none) = (B::one(), B::zero());
-    for term in job.terms {
-        let set = &term.set;
-        let query = job.source.clusters.leaf_bounds(leaf);
-        let all = 0..set.clusters.n_leaves();
-        set.clusters
-            .collect(query, job.cutoff2, |_| 0.0, all, &mut runs);
-        let (wv, wg) = (
-            <B::Sum as Scalar>::cst(term.value_weight),
-            <B::Sum as Scalar>::cst(term.grad_weight),
-        );
-        let mut sums = [Sums::<B::Sum>::zero(); LEAF];
-        let mut pieces = runs.iter().flat_map(|r| tiles(r.clone()));
-        let mut tile = Vec::new();
-        while next_tile(&mut pieces, &mut tile) {
-            for i in (0..n_real).step_by(2) {
-                let (f, share) = first_pair(slots.start + i, n_real - i, one, none);
-                let query = job.source.clusters.faces_bounds(f.0..f.1 + 1);
-                set.clusters
-                    .near(&tile, &query, job.cutoff2, |_| 0.0, &mut face_runs);
-                let first = First::<B>::new(src, f, share);
-                let mut lanes = Sums::<Two<B>>::zero();
-                for run in &face_runs {
-                    for g in run.clone().step_by(B::LANES) {
-                        lanes = pair_sums::<B, K, Z, GRAD>(k, z, &first, set.faces, g, lanes);
-                    }
+    let set = &term.set;
+    let (wv, wg) = (
+        <B::Sum as Scalar>::cst(term.value_weight),
+        <B::Sum as Scalar>::cst(term.grad_weight),
+    );
+    let mut sums = [Sums::<B::Sum>::zero(); LEAF];
+    let mut pieces = runs.leaf.iter().flat_map(|r| tiles(r.clone()));
+    while next_tile(&mut pieces, &mut runs.tile) {
+        for i in (0..n_real).step_by(2) {
+            let (f, share) = first_pair(slots.start + i, n_real - i, one, none);
+            let query = job.source.clusters.faces_bounds(f.0..f.1 + 1);
+            set.clusters
+                .near(&runs.tile, &query, job.cutoff2, |_| 0.0, &mut runs.faces);
+            let first = First::<B>::new(src, f, share);
+            let mut lanes = Sums::<Two<B>>::zero();
+            for run in &runs.faces {
+                for g in run.clone().step_by(B::LANES) {
+                    lanes = pair_sums::<B, K, Z, GRAD>(k, z, &first, set.faces, g, lanes);
                 }
-                let (s0, s1) = sums.split_at_mut(i + 1);
-                lanes.split_into((&mut s0[i], &mut s1[0]));
             }
+            let (s0, s1) = sums.split_at_mut(i + 1);
+            lanes.split_into((&mut s0[i], &mut s1[0]));
         }
-        // ∂ρ/∂c_f = 2 (c_f − c_g)/σ² = (2/σ) d in scaled units.
-        let two_over_sigma = <B::Sum as Scalar>::cst(2.0 * k.inv_sigma2().sqrt());
-        for (i, (row, s)) in rows
-            .chunks_exact_mut(ROW)
-            .zip(&sums)
-            .take(n_real)
-            .enumerate()
-        {
-            let f = slots.start + i;
-            let area = B::to_sum(src.area[f]);
-            row[0] += wv * area * s.value;
-            if !GRAD {
-                continue;
-            }
-            // ∂a_f/∂N_f = s N_f = s a_f n_f
-            let slope = s.da * B::to_sum(src.slope[f]) * area;
-            for j in 0..3 {
-                row[1 + j] += wg * area * two_over_sigma * s.dc[j];
-                row[4 + j] += wg * (s.dn[j] + slope * B::to_sum(src.n[j][f]));
-            }
+    }
+    // ∂ρ/∂c_f = 2 (c_f − c_g)/σ² = (2/σ) d in scaled units.
+    let two_over_sigma = <B::Sum as Scalar>::cst(2.0 * k.inv_sigma2().sqrt());
+    for (i, (row, s)) in rows
+        .chunks_exact_mut(ROW)
+        .zip(&sums)
+        .take(n_real)
+        .enumerate()
+    {
+        let f = slots.start + i;
+        let area = B::to_sum(src.area[f]);
+        row[0] += wv * area * s.value;
+        if !GRAD {
+            continue;
+        }
+        // ∂a_f/∂N_f = s N_f = s a_f n_f
+        let slope = s.da * B::to_sum(src.slope[f]) * area;
+        for j in 0..3 {
+            row[1 + j] += wg * area * two_over_sigma * s.dc[j];
+            row[4 + j] += wg * (s.dn[j] + slope * B::to_sum(src.n[j][f]));
         }
     }
 }
 
-/// [`leaf_rows`] in lanes, compiled for AVX2 + FMA.
+/// [`group_rows`] in lanes, compiled for AVX2 + FMA.
 ///
 /// # Safety
 /// The CPU must support AVX2 and FMA.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn leaf_rows_avx2<B: Pack<Sum = f64>, K: Spatial, Z: Orientation, const GRAD: bool>(
+unsafe fn group_rows_avx2<B: Pack<Sum = f64>, K: Spatial, Z: Orientation, const GRAD: bool>(
     k: K,
     z: Z,
     job: &Job<'_, B::Elem>,
-    leaf: usize,
+    group: usize,
     rows: &mut [f64],
 ) {
-    leaf_rows::<B, K, Z, GRAD>(k, z, job, leaf, rows)
+    group_rows::<B, K, Z, GRAD>(k, z, job, group, rows)
 }
 
 /// [`symmetric::task`] in lanes, compiled for AVX2 + FMA.
@@ -234,19 +276,20 @@ pub(super) fn has_lanes() -> bool {
     }
 }
 
-/// Rows in slot order: the other sets by all leaves of `job` in parallel, then the self term.
+/// Rows in slot order: the other sets by all groups of leaves of `job` in parallel, then the
+/// self term.
 fn all_rows<P: Pack>(
     job: &Job<'_, P::Elem>,
     inv_sigma2: f64,
-    leaf: impl Fn(&Job<'_, P::Elem>, usize, &mut [P::Sum]) + Sync,
+    group: impl Fn(&Job<'_, P::Elem>, usize, &mut [P::Sum]) + Sync,
     task: impl Fn((usize, usize)) -> Option<symmetric::TaskSums<P::Sum>> + Sync,
 ) -> Vec<P::Sum> {
     let clusters = job.source.clusters;
     let mut rows = vec![<P::Sum as Scalar>::cst(0.0); ROW * clusters.n_slots()];
     if !job.terms.is_empty() {
-        rows.par_chunks_mut(ROW * LEAF)
+        rows.par_chunks_mut(ROW * LEAF * GROUP)
             .enumerate()
-            .for_each(|(l, chunk)| leaf(job, l, chunk));
+            .for_each(|(g, chunk)| group(job, g, chunk));
     }
     if let Some(weights) = job.self_weights {
         let two_over_sigma = 2.0 * inv_sigma2.sqrt();
@@ -270,12 +313,12 @@ impl<T: Scalar> KernelPass for Pass<'_, T> {
         let inv_sigma2 = k.inv_sigma2();
         if job.grad {
             let leaf = |job: &Job<'_, T>, l, rows: &mut [T]| {
-                leaf_rows::<T, K, Z, true>(k, z, job, l, rows)
+                group_rows::<T, K, Z, true>(k, z, job, l, rows)
             };
             all_rows::<T>(job, inv_sigma2, leaf, task)
         } else {
             let leaf = |job: &Job<'_, T>, l, rows: &mut [T]| {
-                leaf_rows::<T, K, Z, false>(k, z, job, l, rows)
+                group_rows::<T, K, Z, false>(k, z, job, l, rows)
             };
             all_rows::<T>(job, inv_sigma2, leaf, task)
         }
@@ -298,12 +341,12 @@ impl<P: Pack<Sum = f64>> KernelPass for LanePass<'_, P> {
         let inv_sigma2 = k.inv_sigma2();
         if job.grad {
             let leaf = |job: &Job<'_, P::Elem>, l, rows: &mut [f64]| unsafe {
-                leaf_rows_avx2::<P, K, Z, true>(k, z, job, l, rows)
+                group_rows_avx2::<P, K, Z, true>(k, z, job, l, rows)
             };
             all_rows::<P>(job, inv_sigma2, leaf, task)
         } else {
             let leaf = |job: &Job<'_, P::Elem>, l, rows: &mut [f64]| unsafe {
-                leaf_rows_avx2::<P, K, Z, false>(k, z, job, l, rows)
+                group_rows_avx2::<P, K, Z, false>(k, z, job, l, rows)
             };
             all_rows::<P>(job, inv_sigma2, leaf, task)
         }
