@@ -281,27 +281,24 @@ mod tests {
                 fn lanes<P: Pack, K: Spatial, Z: Orientation>(
                     k: K,
                     z: Z,
-                    inputs: &[(P::Elem, P::Elem)],
+                    rho: &[P::Elem],
+                    u: &[P::Elem],
                 ) -> Vec<(P::Elem, P::Elem)> {
-                    let column = |pick: fn(&(P::Elem, P::Elem)) -> P::Elem| {
-                        inputs.iter().map(pick).collect::<Vec<_>>()
-                    };
-                    let (rho, u) = (column(|x| x.0), column(|x| x.1));
-                    let (mut fused, mut two) = (rho.clone(), rho.clone());
-                    for i in (0..inputs.len()).step_by(P::LANES) {
-                        let (r, c) = (P::load(&rho, i), P::load(&u, i));
+                    let (mut fused, mut two) = (rho.to_vec(), rho.to_vec());
+                    for i in (0..rho.len()).step_by(P::LANES) {
+                        let (r, c) = (P::load(rho, i), P::load(u, i));
                         product(k, z, r, c).store(&mut fused, i);
                         (k.eval(r).0 * z.eval(c).0).store(&mut two, i);
                     }
                     fused.into_iter().zip(two).collect()
                 }
-                let wide = lanes::<F64x4, K, Z>(k, z, &inputs);
+                let (rho, u): (Vec<f64>, Vec<f64>) = inputs.iter().copied().unzip();
+                let wide = lanes::<F64x4, K, Z>(k, z, &rho, &u);
                 for (&(rho, _), (fused, two)) in inputs.iter().zip(wide) {
                     worst[1] = worst[1].max(relative(fused, two, rho, f64::EPSILON));
                 }
-                let narrow: Vec<(f32, f32)> =
-                    inputs.iter().map(|&(r, u)| (r as f32, u as f32)).collect();
-                let narrow = lanes::<F32x8, K, Z>(k, z, &narrow);
+                let narrow = |x: &[f64]| x.iter().map(|&x| x as f32).collect::<Vec<_>>();
+                let narrow = lanes::<F32x8, K, Z>(k, z, &narrow(&rho), &narrow(&u));
                 for (&(rho, _), (fused, two)) in inputs.iter().zip(narrow) {
                     let eps = f32::EPSILON as f64;
                     worst[2] = worst[2].max(relative(fused as f64, two as f64, rho, eps));
