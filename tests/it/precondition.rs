@@ -5,8 +5,12 @@
 
 use elastica::energy::Discretization;
 use elastica::energy::h2::{H2Coefficients, H2Metric};
+use elastica::energy::latent::VertexSpace;
 use elastica::mesh::generators::{Axis, bend, icosphere};
+use elastica::mesh::geometry::FaceIndex;
 use elastica::problem::geodesic::{GeodesicConfig, Parameterization, registered_geodesic};
+use elastica::problem::matching::FidelityStage;
+use elastica::problem::mean::{MeanConfig, Samples, karcher_mean};
 use elastica::problem::precondition::PathPreconditioner;
 use elastica::problem::solve::{SolveContext, SolverConfig, StageReport};
 use solvers::Preconditioner;
@@ -214,7 +218,7 @@ fn preconditioned_geodesic_converges_on_a_fine_mesh() {
 fn preconditioned_matching_stages_converge_sooner() {
     use elastica::mesh::generators::relabel;
     use elastica::mesh::remesh::{decimate, subdivide_midpoint};
-    use elastica::problem::matching::{FidelityStage, MatchingConfig, match_meshes};
+    use elastica::problem::matching::{MatchingConfig, match_meshes};
     use elastica::problem::prealign::Prealign;
 
     let source = icosphere(3, 1.0);
@@ -368,40 +372,14 @@ fn free_star_with_end_curvatures_is_symmetric_positive_definite() {
 /// preconditioner, in fewer iterations than plain L-BFGS, to an objective no worse.
 #[test]
 fn preconditioned_mean_converges_on_a_fine_mesh() {
-    use elastica::energy::latent::VertexSpace;
-    use elastica::mesh::geometry::FaceIndex;
-    use elastica::problem::mean::{MeanConfig, Samples, karcher_mean};
     let sphere = icosphere(3, 1.0);
     let samples: Vec<Vec<f64>> = [(Axis::X, 0.8), (Axis::Y, -0.6), (Axis::Z, 0.7)]
         .iter()
         .map(|&(axis, angle)| bend(&sphere, axis, angle).positions_flat())
         .collect();
-    let metric = default_metric(&sphere);
-    let faces = FaceIndex::new(&sphere.faces, sphere.n_vertices()).unwrap();
     let solve = |precondition: bool| {
-        let config = MeanConfig {
-            solver: SolverConfig {
-                max_iterations: 300,
-                ftol: 1e-15,
-                precondition,
-                ..MeanConfig::default().solver
-            },
-            ..MeanConfig::default()
-        };
-        karcher_mean(
-            &metric,
-            &VertexSpace {
-                n_vertices: sphere.n_vertices(),
-            },
-            &faces,
-            &sphere.positions_flat(),
-            &Samples::Registered(&samples),
-            &config,
-            &SolveContext::default(),
-        )
-        .unwrap()
-        .reports
-        .remove(0)
+        let config = mean_config(MeanConfig::default().stages, 300, precondition);
+        first_mean_stage(&sphere, &Samples::Registered(&samples), &config)
     };
     let (with, without) = (solve(true), solve(false));
     assert_preconditioning_pays(&with, &without);
@@ -414,46 +392,19 @@ fn preconditioned_mean_converges_on_a_fine_mesh() {
 /// whole star, so its discrete minimum lies along nearly flat directions.
 #[test]
 fn preconditioned_unregistered_mean_descends_further() {
-    use elastica::energy::latent::VertexSpace;
-    use elastica::mesh::geometry::FaceIndex;
-    use elastica::problem::matching::FidelityStage;
-    use elastica::problem::mean::{MeanConfig, Samples, karcher_mean};
     let template = icosphere(3, 1.0);
     let coarse = icosphere(2, 1.0);
     let samples: Vec<elastica::mesh::Mesh> = [(Axis::X, 0.8), (Axis::Y, -0.6)]
         .iter()
         .map(|&(axis, angle)| bend(&coarse, axis, angle))
         .collect();
-    let metric = default_metric(&template);
-    let faces = FaceIndex::new(&template.faces, template.n_vertices()).unwrap();
     let solve = |precondition: bool| {
-        let config = MeanConfig {
-            stages: vec![FidelityStage {
-                sigma: 0.3,
-                lambda: 1e3,
-            }],
-            solver: SolverConfig {
-                max_iterations: 150,
-                ftol: 1e-15,
-                precondition,
-                ..MeanConfig::default().solver
-            },
-            ..MeanConfig::default()
-        };
-        karcher_mean(
-            &metric,
-            &VertexSpace {
-                n_vertices: template.n_vertices(),
-            },
-            &faces,
-            &template.positions_flat(),
-            &Samples::Unregistered(&samples),
-            &config,
-            &SolveContext::default(),
-        )
-        .unwrap()
-        .reports
-        .remove(0)
+        let stages = vec![FidelityStage {
+            sigma: 0.3,
+            lambda: 1e3,
+        }];
+        let config = mean_config(stages, 150, precondition);
+        first_mean_stage(&template, &Samples::Unregistered(&samples), &config)
     };
     let (with, without) = (solve(true), solve(false));
     println!(
@@ -467,6 +418,50 @@ fn preconditioned_unregistered_mean_descends_further() {
         with.objective,
         without.objective
     );
+}
+
+/// Mean settings with these stages and a solver to `ftol = 1e-15` within `max_iterations`.
+fn mean_config(
+    stages: Vec<FidelityStage>,
+    max_iterations: usize,
+    precondition: bool,
+) -> MeanConfig {
+    MeanConfig {
+        stages,
+        solver: SolverConfig {
+            max_iterations,
+            ftol: 1e-15,
+            precondition,
+            ..MeanConfig::default().solver
+        },
+        ..MeanConfig::default()
+    }
+}
+
+/// The first stage's report of the Karcher mean of `samples` from `template`, in vertex space
+/// under [`default_metric`].
+fn first_mean_stage(
+    template: &elastica::mesh::Mesh,
+    samples: &Samples<'_>,
+    config: &MeanConfig,
+) -> StageReport {
+    let faces = FaceIndex::new(&template.faces, template.n_vertices()).unwrap();
+    let map = VertexSpace {
+        n_vertices: template.n_vertices(),
+    };
+    let init = template.positions_flat();
+    karcher_mean(
+        &default_metric(template),
+        &map,
+        &faces,
+        &init,
+        samples,
+        config,
+        &SolveContext::default(),
+    )
+    .unwrap()
+    .reports
+    .remove(0)
 }
 
 /// The preconditioned stage reached its gradient tolerance, in fewer than half the plain stage's
