@@ -204,6 +204,18 @@ pub enum ConfigError {
     },
 }
 
+/// Writes `top`'s keys into `base`, merging tables key by key (any other value replaces).
+fn overlay(base: &mut toml::Table, top: toml::Table) {
+    for (key, value) in top {
+        match (base.get_mut(&key), value) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(t)) => overlay(b, t),
+            (_, value) => {
+                base.insert(key, value);
+            }
+        }
+    }
+}
+
 impl Config {
     /// Reads and validates a TOML file.
     pub fn from_file(path: &Path) -> Result<Config, ConfigError> {
@@ -232,9 +244,16 @@ impl Config {
         Ok(config)
     }
 
-    /// Parses a TOML document (no validation).
+    /// Parses a TOML document (no validation). A key the document leaves out keeps its
+    /// section's default, also inside a nested table: `[geodesic.solver] memory = 20` keeps the
+    /// geodesic's own `ftol` and `max_iterations`, not those of a bare solver section.
     pub fn parse(text: &str) -> Result<Config, toml::de::Error> {
-        toml::from_str(text)
+        // typed first, for errors that point at the document's line and key
+        toml::from_str::<Config>(text)?;
+        let mut merged = toml::Table::try_from(Config::default())
+            .expect("the default configuration has a TOML form");
+        overlay(&mut merged, toml::from_str(text)?);
+        toml::Value::Table(merged).try_into()
     }
 
     /// The configuration as a TOML document (every key).

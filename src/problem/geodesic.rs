@@ -234,9 +234,13 @@ impl Default for GeodesicConfig {
             frames: vec![3, 5, 10],
             coarse_ftol: 1e-9,
             // With the metric preconditioner the gradient test is reachable: stop on it, not on
-            // a small relative decrease (the interior gradient is the optimality measure).
+            // a small relative decrease (the interior gradient is the optimality measure). A
+            // path far from the linear one takes longer: the held-out t-pose → twist torso
+            // pair grid s08_p01 → s08_p05 needs 940 iterations in its 10-frame stage.
             solver: SolverConfig {
                 ftol: 1e-15,
+                max_iterations: 2000,
+                max_evaluations: 4000,
                 ..SolverConfig::default()
             },
         }

@@ -113,6 +113,8 @@ fn earlier_config_files_parse() {
     config.validate().unwrap();
     let mut expected = Config::default();
     expected.varifold.truncation = 0.0;
+    expected.geodesic.solver.max_iterations = 500;
+    expected.geodesic.solver.max_evaluations = 2000;
     expected.matching.stages.push(FidelityStage {
         sigma: 0.025,
         lambda: 1e8,
@@ -130,6 +132,26 @@ fn earlier_config_files_parse() {
         Some(config.varifold_params(1.0))
     );
     assert_eq!(config.mean().varifold, Some(config.varifold_params(1.0)));
+}
+
+/// A key left out keeps its section's default, also in a nested table: a partial
+/// `[geodesic.solver]` keeps the geodesic's own stopping rule, not a bare solver section's.
+#[test]
+fn a_partial_section_keeps_the_other_defaults() {
+    let config = Config::parse("[geodesic.solver]\nmemory = 20\n").unwrap();
+    let mut expected = Config::default();
+    expected.geodesic.solver.memory = 20;
+    assert_eq!(config, expected);
+    assert_eq!(config.geodesic.solver.ftol, 1e-15);
+    let config = Config::parse("[[mean.stages]]\nsigma = 0.2\nlambda = 10.0\n").unwrap();
+    assert_eq!(
+        config.mean.stages,
+        [FidelityStage {
+            sigma: 0.2,
+            lambda: 10.0
+        }],
+        "a list replaces the default list"
+    );
 }
 
 #[test]

@@ -392,7 +392,7 @@ fn sigint_keeps_the_checkpoint_and_prints_the_resume_command() {
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert_eq!(output.status.code(), Some(130), "{stderr}");
     assert!(
-        stderr.contains("stage 1/3 geodesic 3 frames: started (at most 500 iterations)"),
+        stderr.contains("stage 1/3 geodesic 3 frames: started (at most 2000 iterations)"),
         "{stderr}"
     );
     assert!(stderr.contains("interrupted in \"geodesic"), "{stderr}");
