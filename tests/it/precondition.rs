@@ -126,20 +126,15 @@ fn coupled_preconditioner_with_end_curvature() {
             p
         }
     };
-    let u: Vec<f64> = (0..4 * n3)
-        .map(|i| ((i * 5 % 13) as f64 - 6.0) * 0.1)
-        .collect();
-    let w: Vec<f64> = (0..4 * n3)
-        .map(|i| ((i * 3 % 7) as f64 - 3.0) * 0.2)
-        .collect();
+    let u: Vec<f64> = (0..n3).map(|i| ((i * 5 % 13) as f64 - 6.0) * 0.1).collect();
     let apply = |p: &mut PathPreconditioner, r: &[f64]| {
         let mut z = vec![0.0; r.len()];
         assert!(p.apply(&q.repeat(r.len() / n3), r, &mut z));
         z
     };
     let (one, coupled_one) = (
-        apply(&mut build(vec![n_frames - 1], false), &u[..n3]),
-        apply(&mut build(vec![n_frames - 1], true), &u[..n3]),
+        apply(&mut build(vec![n_frames - 1], false), &u),
+        apply(&mut build(vec![n_frames - 1], true), &u),
     );
     let scale = one.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     let gap = one
@@ -152,7 +147,14 @@ fn coupled_preconditioner_with_end_curvature() {
     );
 
     let mut p = build((1..n_frames).collect(), true);
-    let (pu, pw) = (apply(&mut p, &u), apply(&mut p, &w));
+    assert_symmetric_positive_definite(4 * n3, |r| apply(&mut p, r));
+}
+
+/// `uᵀ(P⁻¹w) = wᵀ(P⁻¹u)` and `uᵀP⁻¹u > 0` for two fixed vectors of length `n`.
+fn assert_symmetric_positive_definite(n: usize, mut apply: impl FnMut(&[f64]) -> Vec<f64>) {
+    let u: Vec<f64> = (0..n).map(|i| ((i * 5 % 13) as f64 - 6.0) * 0.1).collect();
+    let w: Vec<f64> = (0..n).map(|i| ((i * 3 % 7) as f64 - 3.0) * 0.2).collect();
+    let (pu, pw) = (apply(&u), apply(&w));
     let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
     let (uw, wu) = (dot(&u, &pw), dot(&w, &pu));
     assert!(
@@ -344,28 +346,11 @@ fn free_star_with_end_curvatures_is_symmetric_positive_definite() {
     for i in 0..n_paths {
         p = p.with_end_curvature((i + 1) * per_path, 1e6, &q).unwrap();
     }
-    let u: Vec<f64> = (0..m * n3)
-        .map(|i| ((i * 5 % 13) as f64 - 6.0) * 0.1)
-        .collect();
-    let w: Vec<f64> = (0..m * n3)
-        .map(|i| ((i * 3 % 7) as f64 - 3.0) * 0.2)
-        .collect();
-    let mut apply = |r: &[f64]| {
+    assert_symmetric_positive_definite(m * n3, |r| {
         let mut z = vec![0.0; r.len()];
         assert!(p.apply(&q.repeat(m), r, &mut z));
         z
-    };
-    let (pu, pw) = (apply(&u), apply(&w));
-    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
-    let (uw, wu) = (dot(&u, &pw), dot(&w, &pu));
-    assert!(
-        (uw - wu).abs() < 1e-9 * uw.abs().max(wu.abs()),
-        "not symmetric: {uw} vs {wu}"
-    );
-    assert!(
-        dot(&u, &pu) > 0.0 && dot(&w, &pw) > 0.0,
-        "not positive definite"
-    );
+    });
 }
 
 /// A registered Karcher mean on a fine sphere reaches its gradient tolerance with the star
